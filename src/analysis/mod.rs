@@ -1,0 +1,1 @@
+//! Exponent analysis of measured time series: instantaneous exponents, extrapolation, fits.

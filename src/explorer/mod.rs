@@ -1,0 +1,1 @@
+//! The interactive explorer: winit window, egui panels, live plots, simulation thread.

@@ -1,0 +1,2 @@
+//! Observables computed from the state: energies, masses, clusters.
+pub mod clusters;
