@@ -41,7 +41,12 @@ impl DensityGrid {
         let cells_per_side = ((snapshot.box_len / target_cell).floor() as usize).max(1);
         let cell_side = snapshot.box_len / cells_per_side as f64;
         let total = cells_per_side.pow(dim as u32);
-        let mut grid = Self { dim, cells_per_side, cell_side, phi: vec![0.0; total] };
+        let mut grid = Self {
+            dim,
+            cells_per_side,
+            cell_side,
+            phi: vec![0.0; total],
+        };
         let x_d = unit_diameter_volume(dim);
         let mut volume = vec![0.0f64; total];
         for (p, &sigma) in snapshot.positions.iter().zip(&snapshot.diameters) {
@@ -84,7 +89,11 @@ impl DensityGrid {
         let n = self.cells_per_side;
         let stride = self.stride(axis);
         let coordinate = (cell / stride) % n;
-        let moved = if forward { (coordinate + 1) % n } else { (coordinate + n - 1) % n };
+        let moved = if forward {
+            (coordinate + 1) % n
+        } else {
+            (coordinate + n - 1) % n
+        };
         cell - coordinate * stride + moved * stride
     }
 
@@ -118,7 +127,11 @@ impl DensityGrid {
 /// Local packing fraction at every particle (the value of the cell holding its centre).
 pub fn local_packing_fraction(snapshot: &Snapshot, target_cell: f64) -> Vec<f32> {
     let grid = DensityGrid::new(snapshot, target_cell);
-    snapshot.positions.iter().map(|&p| grid.phi(grid.cell_of(p))).collect()
+    snapshot
+        .positions
+        .iter()
+        .map(|&p| grid.phi(grid.cell_of(p)))
+        .collect()
 }
 
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -158,7 +171,11 @@ pub fn find_clusters(snapshot: &Snapshot, phi_c: f64, target_cell: f64) -> Clust
     let count = masses.len();
     ClusterStats {
         count,
-        mean_mass: if count > 0 { mass_in_clusters / count as f64 } else { 0.0 },
+        mean_mass: if count > 0 {
+            mass_in_clusters / count as f64
+        } else {
+            0.0
+        },
         mass_in_clusters,
         largest_mass: masses.iter().cloned().fold(0.0, f64::max),
     }
@@ -226,7 +243,11 @@ mod tests {
     #[test]
     fn uniform_field_reproduces_the_global_packing_fraction() {
         // One unit disc per unit cell in 2D: φ = π/4 everywhere.
-        let mut s = Snapshot { dim: 2, box_len: 8.0, ..Default::default() };
+        let mut s = Snapshot {
+            dim: 2,
+            box_len: 8.0,
+            ..Default::default()
+        };
         for i in 0..8 {
             for j in 0..8 {
                 s.positions.push([i as f32 + 0.5, j as f32 + 0.5, 0.0]);

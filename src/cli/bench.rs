@@ -1,0 +1,165 @@
+//! `clump bench`: engine throughput on the standard systems of the speed issue, with the
+//! equilibration outside the timed part.
+
+use std::time::Instant;
+
+use clap::Args;
+
+use crate::sim::{
+    AnySimulation, CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution,
+};
+
+#[derive(Args, Clone, Debug)]
+pub struct BenchArgs {
+    /// Ten times fewer particles and collisions: a check that the benchmark runs, not a figure
+    #[arg(long)]
+    pub quick: bool,
+    /// Run only the systems whose name contains this text
+    #[arg(long)]
+    pub only: Option<String>,
+    /// Timed collisions per particle
+    #[arg(long, default_value_t = 10.0)]
+    pub collisions_per_particle: f64,
+}
+
+struct System {
+    name: &'static str,
+    model: Model,
+    dim: usize,
+    phi: f64,
+    n: usize,
+    e: f64,
+    /// Aggregation is timed as a whole run to this time instead of per collision.
+    t_end: Option<f64>,
+}
+
+const SYSTEMS: [System; 7] = [
+    System {
+        name: "3d-elastic-phi0.3",
+        model: Model::Ggm,
+        dim: 3,
+        phi: 0.3,
+        n: 100_000,
+        e: 1.0,
+        t_end: None,
+    },
+    System {
+        name: "3d-elastic-phi0.1",
+        model: Model::Ggm,
+        dim: 3,
+        phi: 0.1,
+        n: 100_000,
+        e: 1.0,
+        t_end: None,
+    },
+    System {
+        name: "3d-ggm-e0.8-phi0.3",
+        model: Model::Ggm,
+        dim: 3,
+        phi: 0.3,
+        n: 100_000,
+        e: 0.8,
+        t_end: None,
+    },
+    System {
+        name: "2d-elastic-phi0.3",
+        model: Model::Ggm,
+        dim: 2,
+        phi: 0.3,
+        n: 100_000,
+        e: 1.0,
+        t_end: None,
+    },
+    System {
+        name: "2d-ggm-e0.8-phi0.3",
+        model: Model::Ggm,
+        dim: 2,
+        phi: 0.3,
+        n: 100_000,
+        e: 0.8,
+        t_end: None,
+    },
+    System {
+        name: "3d-elastic-phi0.3-1M",
+        model: Model::Ggm,
+        dim: 3,
+        phi: 0.3,
+        n: 1_000_000,
+        e: 1.0,
+        t_end: None,
+    },
+    System {
+        name: "2d-bam-phi0.08-t1000",
+        model: Model::Bam,
+        dim: 2,
+        phi: 0.08,
+        n: 100_000,
+        e: 1.0,
+        t_end: Some(1000.0),
+    },
+];
+
+pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
+    println!(
+        "{:<22} {:>9} {:>13} {:>11} {:>10} {:>10}",
+        "system", "N", "collisions/s", "events/coll", "bytes/part", "wall s"
+    );
+    for system in &SYSTEMS {
+        if args
+            .only
+            .as_deref()
+            .is_some_and(|only| !system.name.contains(only))
+        {
+            continue;
+        }
+        let n = if args.quick { system.n / 10 } else { system.n };
+        let config = SimConfig::new(
+            system.model,
+            system.dim,
+            system.phi,
+            SystemSize::Particles(n),
+            system.e,
+            CollapseGuard::default(),
+            1,
+            VelocityDistribution::Gaussian,
+        )?;
+        let mut sim = AnySimulation::new(&config)?;
+        let started;
+        let before;
+        if let Some(t_end) = system.t_end {
+            before = sim.counters();
+            started = Instant::now();
+            sim.advance_to(t_end)?;
+        } else {
+            sim.advance_collisions(n as u64)?;
+            before = sim.counters();
+            started = Instant::now();
+            sim.advance_collisions((args.collisions_per_particle * n as f64) as u64)?;
+        }
+        let wall = started.elapsed().as_secs_f64();
+        let after = sim.counters();
+        let collisions = after.collisions - before.collisions;
+        println!(
+            "{:<22} {:>9} {:>13.3e} {:>11.3} {:>10.1} {:>10.2}",
+            system.name,
+            n,
+            collisions as f64 / wall,
+            (after.events - before.events) as f64 / collisions.max(1) as f64,
+            sim.bytes() as f64 / n as f64,
+            wall
+        );
+    }
+    if let Some(peak) = peak_memory_bytes() {
+        println!(
+            "peak resident memory of the process: {:.1} MiB",
+            peak as f64 / (1 << 20) as f64
+        );
+    }
+    Ok(())
+}
+
+fn peak_memory_bytes() -> Option<u64> {
+    let status = std::fs::read_to_string("/proc/self/status").ok()?;
+    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    Some(line.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
+}

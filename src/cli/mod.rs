@@ -1,0 +1,174 @@
+//! The command line: argument types shared by the subcommands, and their validation.
+
+pub mod bench;
+pub mod run;
+
+use clap::{Args, Parser, Subcommand};
+
+use crate::observe::ClusterDefinition;
+use crate::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
+
+#[derive(Parser, Debug)]
+#[command(name = "clump", version, about, long_about = None)]
+pub struct Cli {
+    #[command(subcommand)]
+    pub command: Option<Command>,
+}
+
+#[derive(Subcommand, Debug)]
+pub enum Command {
+    /// Simulate one system and write its time series and summary.
+    Run(run::RunArgs),
+    /// Measure engine throughput on the standard systems.
+    Bench(bench::BenchArgs),
+}
+
+/// Bad input: reported as one sentence with exit status 2.
+#[derive(Debug, thiserror::Error)]
+#[error("{0}")]
+pub struct UsageError(pub String);
+
+pub fn usage(message: impl Into<String>) -> anyhow::Error {
+    UsageError(message.into()).into()
+}
+
+/// The flags that define a system, shared by every command that builds one.
+#[derive(Args, Clone, Debug, Default)]
+pub struct ModelArgs {
+    /// bam (ballistic aggregation) or ggm (granular gas)
+    #[arg(long)]
+    pub model: Option<Model>,
+    /// Space dimension: 1, 2 or 3
+    #[arg(long)]
+    pub dim: Option<usize>,
+    /// Packing fraction φ = N x_d / L^d, with x_d = 1, π/4, π/6
+    #[arg(long)]
+    pub phi: Option<f64>,
+    /// Number of particles (give this or --box)
+    #[arg(long)]
+    pub n: Option<usize>,
+    /// Box side L in initial diameters (give this or --n)
+    #[arg(long = "box")]
+    pub box_len: Option<f64>,
+    /// Coefficient of restitution of the granular gas, in (0, 1]
+    #[arg(long, default_value_t = 0.8)]
+    pub e: f64,
+    /// Random seed
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// Collapse guard (TC model): a collision within this time of a particle's previous one is
+    /// elastic; 0 switches it off
+    #[arg(long, default_value_t = CollapseGuard::default().tc)]
+    pub tc: f64,
+    /// Collapse guard: collisions with normal relative speed below this are elastic; 0 is off
+    #[arg(long, default_value_t = 0.0)]
+    pub elastic_below: f64,
+    /// Initial velocity distribution: gaussian or uniform
+    #[arg(long, default_value = "gaussian")]
+    pub velocities: VelocityDistribution,
+}
+
+impl ModelArgs {
+    pub fn to_config(&self) -> anyhow::Result<SimConfig> {
+        let model = self
+            .model
+            .ok_or_else(|| usage("--model is required: bam or ggm"))?;
+        let dim = self
+            .dim
+            .ok_or_else(|| usage("--dim is required: 1, 2 or 3"))?;
+        let phi = self
+            .phi
+            .ok_or_else(|| usage("--phi is required: a packing fraction in (0, 1)"))?;
+        let size = match (self.n, self.box_len) {
+            (Some(n), None) => SystemSize::Particles(n),
+            (None, Some(l)) => SystemSize::BoxSide(l),
+            (Some(_), Some(_)) => {
+                return Err(usage("--n and --box both given; give exactly one of them"));
+            }
+            (None, None) => return Err(usage("give exactly one of --n or --box")),
+        };
+        if let SystemSize::Particles(n) = size {
+            check_memory(n)?;
+        }
+        let guard = CollapseGuard {
+            tc: self.tc,
+            elastic_below: self.elastic_below,
+        };
+        let config = SimConfig::new(
+            model,
+            dim,
+            phi,
+            size,
+            self.e,
+            guard,
+            self.seed,
+            self.velocities,
+        )
+        .map_err(|e| usage(e.to_string()))?;
+        check_memory(config.n)?;
+        Ok(config)
+    }
+}
+
+/// Engine memory per particle, with room for the initialisation and the cluster grid.
+const BYTES_PER_PARTICLE_ESTIMATE: u64 = 400;
+
+fn check_memory(n: usize) -> anyhow::Result<()> {
+    if n >= u32::MAX as usize {
+        return Err(usage(format!(
+            "--n {n} is too many; at most {} particles",
+            u32::MAX - 1
+        )));
+    }
+    let needed = n as u64 * BYTES_PER_PARTICLE_ESTIMATE;
+    if let Some(available) = available_memory()
+        && needed > available
+    {
+        return Err(usage(format!(
+            "{n} particles need about {:.1} GiB of memory but only {:.1} GiB is available",
+            needed as f64 / (1u64 << 30) as f64,
+            available as f64 / (1u64 << 30) as f64
+        )));
+    }
+    Ok(())
+}
+
+fn available_memory() -> Option<u64> {
+    let info = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+    let kib: u64 = line.split_whitespace().nth(1)?.parse().ok()?;
+    Some(kib * 1024)
+}
+
+/// How the granular gas's clusters are found.
+#[derive(Args, Clone, Debug, Default)]
+pub struct ClusterArgs {
+    /// Packing-fraction threshold of a cluster (default 0.5, 0.31, 0.21 in d = 1, 2, 3)
+    #[arg(long)]
+    pub phi_c: Option<f64>,
+    /// Side of the cluster grid's cells, in initial diameters
+    #[arg(long, default_value_t = 1.0)]
+    pub cluster_cell: f64,
+}
+
+impl ClusterArgs {
+    pub fn definition(&self, dim: usize) -> anyhow::Result<ClusterDefinition> {
+        let mut def = ClusterDefinition::paper(dim);
+        if let Some(phi_c) = self.phi_c {
+            if !(phi_c > 0.0 && phi_c < 1.0) {
+                return Err(usage(format!(
+                    "--phi-c {phi_c} must lie strictly between 0 and 1"
+                )));
+            }
+            def.phi_c = phi_c;
+        }
+        if !(self.cluster_cell > 0.0 && self.cluster_cell.is_finite()) {
+            return Err(usage(format!(
+                "--cluster-cell {} must be a finite positive length",
+                self.cluster_cell
+            )));
+        }
+        def.cell = self.cluster_cell;
+        Ok(def)
+    }
+}

@@ -1,0 +1,43 @@
+//! Output files: the time series as CSV, the run's record as JSON.
+
+use std::fs::File;
+use std::io::{BufWriter, Write};
+use std::path::{Path, PathBuf};
+
+use crate::observe::Row;
+
+/// Writes `timeseries.csv` row by row, flushing each so that a crash loses nothing written.
+pub struct TimeseriesWriter {
+    writer: csv::Writer<BufWriter<File>>,
+}
+
+impl TimeseriesWriter {
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        let file = File::create(path)?;
+        Ok(Self {
+            writer: csv::Writer::from_writer(BufWriter::new(file)),
+        })
+    }
+
+    pub fn write(&mut self, row: &Row) -> std::io::Result<()> {
+        self.writer.serialize(row).map_err(std::io::Error::other)?;
+        self.writer.flush()
+    }
+}
+
+pub fn read_timeseries(path: &Path) -> Result<Vec<Row>, csv::Error> {
+    csv::Reader::from_path(path)?.deserialize().collect()
+}
+
+/// Writes `value` as pretty JSON through a temporary file and a rename, so that a reader never
+/// sees half a file.
+pub fn write_json_atomically(path: &Path, value: &impl serde::Serialize) -> std::io::Result<()> {
+    let tmp: PathBuf = path.with_extension("json.tmp");
+    {
+        let mut f = BufWriter::new(File::create(&tmp)?);
+        serde_json::to_writer_pretty(&mut f, value).map_err(std::io::Error::other)?;
+        f.write_all(b"\n")?;
+        f.into_inner().map_err(|e| e.into_error())?.sync_all()?;
+    }
+    std::fs::rename(tmp, path)
+}

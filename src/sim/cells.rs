@@ -1,0 +1,216 @@
+//! Cell lists on the periodic box. A cell side is at least the largest contact distance, so every
+//! pair that can touch before one of them leaves its cell lies in neighbouring cells. A box too
+//! small for three cells per side is treated as one cell (all pairs neighbours), since with two
+//! the neighbours on either side would be the same cell twice.
+
+use super::vector::Vector;
+
+pub const NONE: u32 = u32::MAX;
+
+/// Up to 3^3 neighbouring cell indices.
+pub type CellSet = ([u32; 27], usize);
+
+#[derive(Clone, Debug)]
+pub struct Grid<const D: usize> {
+    pub cells_per_side: usize,
+    pub side: f64,
+    box_len: f64,
+    pub head: Vec<u32>,
+    pub next: Vec<u32>,
+    prev: Vec<u32>,
+    pub coord: Vec<[u32; D]>,
+}
+
+impl<const D: usize> Grid<D> {
+    /// An empty grid for `capacity` particles with cells of side at least `min_side`.
+    pub fn new(box_len: f64, min_side: f64, capacity: usize) -> Self {
+        let fit = (box_len / min_side).floor();
+        let cells_per_side = if fit >= 3.0 { fit as usize } else { 1 };
+        Self {
+            cells_per_side,
+            side: box_len / cells_per_side as f64,
+            box_len,
+            head: vec![NONE; cells_per_side.pow(D as u32)],
+            next: vec![NONE; capacity],
+            prev: vec![NONE; capacity],
+            coord: vec![[0; D]; capacity],
+        }
+    }
+
+    #[inline(always)]
+    pub fn index(&self, coord: &[u32; D]) -> usize {
+        let mut index = 0;
+        for k in (0..D).rev() {
+            index = index * self.cells_per_side + coord[k] as usize;
+        }
+        index
+    }
+
+    pub fn coord_of(&self, x: &Vector<D>) -> [u32; D] {
+        let n = self.cells_per_side;
+        std::array::from_fn(|k| ((x[k] / self.side).floor().max(0.0) as usize).min(n - 1) as u32)
+    }
+
+    /// Lower and upper wall of cell coordinate `c` along an axis. The top wall of the last cell is
+    /// the box edge itself, with no round-off from `n · side`.
+    #[inline(always)]
+    pub fn walls(&self, c: u32) -> (f64, f64) {
+        let upper = if c as usize + 1 == self.cells_per_side {
+            self.box_len
+        } else {
+            (c + 1) as f64 * self.side
+        };
+        (c as f64 * self.side, upper)
+    }
+
+    pub fn insert(&mut self, i: usize, coord: [u32; D]) {
+        let cell = self.index(&coord);
+        self.coord[i] = coord;
+        self.prev[i] = NONE;
+        self.next[i] = self.head[cell];
+        if self.head[cell] != NONE {
+            self.prev[self.head[cell] as usize] = i as u32;
+        }
+        self.head[cell] = i as u32;
+    }
+
+    pub fn remove(&mut self, i: usize) {
+        let (p, n) = (self.prev[i], self.next[i]);
+        if p == NONE {
+            let cell = self.index(&self.coord[i]);
+            self.head[cell] = n;
+        } else {
+            self.next[p as usize] = n;
+        }
+        if n != NONE {
+            self.prev[n as usize] = p;
+        }
+    }
+
+    /// Shifts a coordinate by ±1 along `axis`, wrapping around the box.
+    #[inline(always)]
+    pub fn step(&self, c: u32, forward: bool) -> u32 {
+        let n = self.cells_per_side as u32;
+        if forward {
+            if c + 1 == n { 0 } else { c + 1 }
+        } else if c == 0 {
+            n - 1
+        } else {
+            c - 1
+        }
+    }
+
+    /// The 3^D cells around `coord` (or the single cell of a one-cell grid).
+    pub fn neighbourhood(&self, coord: &[u32; D]) -> CellSet {
+        let mut set = ([0; 27], 0);
+        if self.cells_per_side == 1 {
+            set.0[0] = 0;
+            set.1 = 1;
+            return set;
+        }
+        self.collect_block(coord, None, &mut set);
+        set
+    }
+
+    /// The 3^(D−1) cells that become neighbours when a particle enters the cell `coord` by moving
+    /// along `axis` (forward if `forward`): the far layer of its new neighbourhood.
+    pub fn new_layer(&self, coord: &[u32; D], axis: usize, forward: bool) -> CellSet {
+        let mut set = ([0; 27], 0);
+        if self.cells_per_side == 1 {
+            return set;
+        }
+        let mut far = *coord;
+        far[axis] = self.step(coord[axis], forward);
+        self.collect_block(&far, Some(axis), &mut set);
+        set
+    }
+
+    /// Every cell within one step of `centre` along each axis except `fixed`, which stays put.
+    fn collect_block(&self, centre: &[u32; D], fixed: Option<usize>, set: &mut CellSet) {
+        let choices = |k: usize| -> [u32; 3] {
+            [
+                self.step(centre[k], false),
+                centre[k],
+                self.step(centre[k], true),
+            ]
+        };
+        let mut count = 1;
+        for k in 0..D {
+            if Some(k) != fixed {
+                count *= 3;
+            }
+        }
+        for combo in 0..count {
+            let mut rest = combo;
+            let mut c = *centre;
+            for (k, ck) in c.iter_mut().enumerate() {
+                if Some(k) == fixed {
+                    continue;
+                }
+                *ck = choices(k)[rest % 3];
+                rest /= 3;
+            }
+            set.0[set.1] = self.index(&c) as u32;
+            set.1 += 1;
+        }
+    }
+
+    pub fn bytes(&self) -> usize {
+        (self.head.capacity() + self.next.capacity() + self.prev.capacity()) * 4
+            + self.coord.capacity() * std::mem::size_of::<[u32; D]>()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn neighbourhood_is_27_distinct_cells_and_wraps() {
+        let grid = Grid::<3>::new(10.0, 1.0, 0);
+        let (cells, len) = grid.neighbourhood(&[0, 9, 4]);
+        assert_eq!(len, 27);
+        let mut v = cells[..len].to_vec();
+        v.sort();
+        v.dedup();
+        assert_eq!(v.len(), 27);
+        assert!(v.contains(&(grid.index(&[9, 0, 3]) as u32)));
+    }
+
+    #[test]
+    fn new_layer_is_the_far_face() {
+        let grid = Grid::<2>::new(10.0, 1.0, 0);
+        let (cells, len) = grid.new_layer(&[9, 5], 0, true);
+        let mut v = cells[..len].to_vec();
+        v.sort();
+        let mut expected: Vec<u32> = [4, 5, 6]
+            .iter()
+            .map(|&y| grid.index(&[0, y]) as u32)
+            .collect();
+        expected.sort();
+        assert_eq!(v, expected);
+    }
+
+    #[test]
+    fn small_boxes_become_one_cell() {
+        let grid = Grid::<2>::new(2.5, 1.0, 0);
+        assert_eq!(grid.cells_per_side, 1);
+        assert_eq!(grid.neighbourhood(&[0, 0]).1, 1);
+    }
+
+    #[test]
+    fn insert_and_remove_keep_lists_consistent() {
+        let mut grid = Grid::<1>::new(10.0, 1.0, 3);
+        for i in 0..3 {
+            grid.insert(i, [4]);
+        }
+        grid.remove(1);
+        let mut members = vec![];
+        let mut k = grid.head[4];
+        while k != NONE {
+            members.push(k);
+            k = grid.next[k as usize];
+        }
+        assert_eq!(members, vec![2, 0]);
+    }
+}

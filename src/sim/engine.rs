@@ -1,0 +1,768 @@
+//! The event-driven engine, generic over the dimension.
+//!
+//! Each particle carries its own clock (lazy updates: a particle is moved only when an event
+//! involves it) and one pending event: the earliest of its predicted collision and its next cell
+//! crossing. The queue holds exactly one entry per particle. A collision prediction remembers the
+//! partner's collision counter; if the partner has collided since, the prediction is stale and is
+//! recomputed when it comes due.
+
+use rand::SeedableRng;
+use rand_pcg::Pcg64;
+
+use super::cells::{Grid, NONE};
+use super::collide::{CollapseGuard, CollisionRule, bounce, contact_time, merge};
+use super::config::SimConfig;
+use super::init::{self, Placement};
+use super::queue::EventQueue;
+use super::vector::{Vector, add_scaled, dot, minimum_image, norm2, sub};
+use crate::snapshot::Snapshot;
+
+/// Position, velocity, own clock and size: everything the pair prediction reads of a
+/// neighbour, together (64 bytes, one cache line, in 3D).
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C)]
+struct Body<const D: usize> {
+    pos: Vector<D>,
+    vel: Vector<D>,
+    time: f64,
+    diameter: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+struct Prediction {
+    collision_time: f64,
+    crossing_time: f64,
+    partner: u32,
+    partner_count: u32,
+    /// Collisions this particle has had; predictions with it made before then are stale.
+    count: u32,
+    /// Axis of the next crossing, times two, plus one if forward.
+    crossing: u8,
+}
+
+const NO_PREDICTION: Prediction = Prediction {
+    collision_time: f64::INFINITY,
+    crossing_time: f64::INFINITY,
+    partner: NONE,
+    partner_count: 0,
+    count: 0,
+    crossing: 0,
+};
+
+/// A particle as given to or read from the engine.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Particle<const D: usize> {
+    pub pos: Vector<D>,
+    pub vel: Vector<D>,
+    pub diameter: f64,
+    pub mass: f64,
+}
+
+#[derive(Debug, thiserror::Error, PartialEq)]
+pub enum SimError {
+    #[error(
+        "the largest sphere (diameter {diameter:.4}) reached half the box side {box_len} at \
+         t = {time:.6e}: the system has hit its finite-size limit"
+    )]
+    FiniteSize {
+        diameter: f64,
+        box_len: f64,
+        time: f64,
+    },
+    #[error(
+        "the dynamics stalled at t = {time:.17e}: {events} events without time advancing \
+         (inelastic collapse; raise --tc or --elastic-below)"
+    )]
+    Stalled { time: f64, events: u64 },
+    #[error("particle {index} has a non-finite or negative {what}")]
+    BadParticle { index: usize, what: &'static str },
+    #[error("particles {i} and {j} overlap in the initial state")]
+    InitialOverlap { i: usize, j: usize },
+}
+
+/// Event counts since the start.
+#[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Counters {
+    pub collisions: u64,
+    pub events: u64,
+    pub cell_crossings: u64,
+    pub stale_events: u64,
+    pub grid_rebuilds: u64,
+}
+
+/// Stall watchdog: this many consecutive events at one instant means the dynamics no longer
+/// advances (an inelastic collapse the guard did not catch).
+const STALL_EVENTS: u64 = 10_000_000;
+
+/// Target mean occupancy of a cell: larger cells mean fewer crossings but more pairs per scan.
+const CELL_OCCUPANCY: f64 = 1.0;
+
+/// Two spheres closer than their contact distance by more than this fraction overlap (after a
+/// merge); below it the difference is round-off.
+const OVERLAP_TOLERANCE: f64 = 1e-12;
+
+pub struct Simulation<const D: usize> {
+    box_len: f64,
+    rule: CollisionRule,
+    time: f64,
+    bodies: Vec<Body<D>>,
+    mass: Vec<f64>,
+    last_collision: Vec<f64>,
+    alive: Vec<bool>,
+    predictions: Vec<Prediction>,
+    grid: Grid<D>,
+    queue: EventQueue,
+    n_alive: usize,
+    max_diameter: f64,
+    /// Live particles when the grid was last sized: regrid when half of them are gone.
+    n_at_regrid: usize,
+    counters: Counters,
+    virial: f64,
+    energy_lost: f64,
+    stall_time: f64,
+    stall_events: u64,
+}
+
+impl<const D: usize> Simulation<D> {
+    /// The initial state of `config`: random positions (melted from a lattice where random
+    /// insertion cannot reach the density) and fresh velocities, all at t = 0.
+    pub fn new(config: &SimConfig) -> Result<Self, SimError> {
+        assert_eq!(
+            config.dim, D,
+            "configuration dimension must match the engine"
+        );
+        let mut rng = Pcg64::seed_from_u64(config.seed);
+        let m0 = config.particle_mass();
+        let masses = vec![m0; config.n];
+        let positions = match init::place::<D>(config.n, config.box_len, &mut rng) {
+            Placement::Random(p) => p,
+            Placement::Lattice(p) => Self::melt(p, config, &mut rng)?,
+        };
+        let velocities = init::velocities::<D>(&masses, config.velocities, &mut rng);
+        let particles = positions
+            .into_iter()
+            .zip(velocities)
+            .map(|(pos, vel)| Particle {
+                pos,
+                vel,
+                diameter: 1.0,
+                mass: m0,
+            })
+            .collect();
+        Self::from_particles(config.box_len, config.rule(), particles)
+    }
+
+    /// Elastic dynamics from a lattice until about 20 collisions per particle have erased it.
+    fn melt(
+        lattice: Vec<Vector<D>>,
+        config: &SimConfig,
+        rng: &mut Pcg64,
+    ) -> Result<Vec<Vector<D>>, SimError> {
+        let m0 = config.particle_mass();
+        let velocities = init::velocities::<D>(&vec![m0; lattice.len()], config.velocities, rng);
+        let particles = lattice
+            .into_iter()
+            .zip(velocities)
+            .map(|(pos, vel)| Particle {
+                pos,
+                vel,
+                diameter: 1.0,
+                mass: m0,
+            })
+            .collect();
+        let elastic = CollisionRule::Restitution {
+            e: 1.0,
+            guard: CollapseGuard {
+                tc: 0.0,
+                elastic_below: 0.0,
+            },
+        };
+        let mut sim = Self::from_particles(config.box_len, elastic, particles)?;
+        let target = 20 * config.n as u64;
+        while sim.counters.collisions < target {
+            let t = sim.time + 1.0;
+            sim.advance_to(t)?;
+        }
+        Ok(sim.particles().into_iter().map(|p| p.pos).collect())
+    }
+
+    /// A simulation of the given particles at t = 0. Positions are wrapped into the box.
+    pub fn from_particles(
+        box_len: f64,
+        rule: CollisionRule,
+        particles: Vec<Particle<D>>,
+    ) -> Result<Self, SimError> {
+        for (index, p) in particles.iter().enumerate() {
+            let finite = |v: &Vector<D>| v.iter().all(|x| x.is_finite());
+            let what = if !finite(&p.pos) {
+                Some("position")
+            } else if !finite(&p.vel) {
+                Some("velocity")
+            } else if !(p.diameter > 0.0 && p.diameter.is_finite()) {
+                Some("diameter")
+            } else if !(p.mass > 0.0 && p.mass.is_finite()) {
+                Some("mass")
+            } else {
+                None
+            };
+            if let Some(what) = what {
+                return Err(SimError::BadParticle { index, what });
+            }
+        }
+        let n = particles.len();
+        let mut sim = Self {
+            box_len,
+            rule,
+            time: 0.0,
+            bodies: particles
+                .iter()
+                .map(|p| Body {
+                    pos: p.pos.map(|x| x.rem_euclid(box_len)),
+                    vel: p.vel,
+                    time: 0.0,
+                    diameter: p.diameter,
+                })
+                .collect(),
+            mass: particles.iter().map(|p| p.mass).collect(),
+            last_collision: vec![f64::NEG_INFINITY; n],
+            alive: vec![true; n],
+            predictions: vec![NO_PREDICTION; n],
+            grid: Grid::new(box_len, box_len, 0),
+            queue: EventQueue::default(),
+            n_alive: n,
+            max_diameter: particles.iter().map(|p| p.diameter).fold(0.0, f64::max),
+            n_at_regrid: n,
+            counters: Counters::default(),
+            virial: 0.0,
+            energy_lost: 0.0,
+            stall_time: f64::NAN,
+            stall_events: 0,
+        };
+        sim.check_size()?;
+        sim.regrid(0);
+        while let Some((i, j)) = sim.find_any_overlap() {
+            // In aggregation, overlapping spheres are collisions of the initial instant.
+            if rule != CollisionRule::Merge {
+                return Err(SimError::InitialOverlap { i, j });
+            }
+            sim.merge_cascade(i, j)?;
+        }
+        sim.predict_all();
+        Ok(sim)
+    }
+
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    pub fn box_len(&self) -> f64 {
+        self.box_len
+    }
+
+    pub fn rule(&self) -> CollisionRule {
+        self.rule
+    }
+
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    pub fn n_alive(&self) -> usize {
+        self.n_alive
+    }
+
+    /// Σ over collisions of r_ij · Δp_i, the collisional part of the virial.
+    pub fn virial(&self) -> f64 {
+        self.virial
+    }
+
+    /// Kinetic energy removed by collisions so far (exactly bookkept per collision).
+    pub fn energy_lost(&self) -> f64 {
+        self.energy_lost
+    }
+
+    pub fn max_diameter(&self) -> f64 {
+        self.max_diameter
+    }
+
+    fn live(&self) -> impl Iterator<Item = usize> + '_ {
+        (0..self.bodies.len()).filter(|&i| self.alive[i])
+    }
+
+    pub fn kinetic_energy(&self) -> f64 {
+        self.live()
+            .map(|i| 0.5 * self.mass[i] * norm2(&self.bodies[i].vel))
+            .sum()
+    }
+
+    /// Σ m v² over particles, and Σ v²: the sums behind temperature and v_rms.
+    pub fn velocity_moments(&self) -> (f64, f64) {
+        self.live().fold((0.0, 0.0), |(mv2, v2), i| {
+            let s = norm2(&self.bodies[i].vel);
+            (mv2 + self.mass[i] * s, v2 + s)
+        })
+    }
+
+    pub fn momentum(&self) -> Vector<D> {
+        std::array::from_fn(|k| {
+            self.live()
+                .map(|i| self.mass[i] * self.bodies[i].vel[k])
+                .sum()
+        })
+    }
+
+    pub fn total_mass(&self) -> f64 {
+        self.live().map(|i| self.mass[i]).sum()
+    }
+
+    /// Σ σ^d over particles: proportional to the volume they fill.
+    pub fn total_diameter_power(&self) -> f64 {
+        self.live()
+            .map(|i| self.bodies[i].diameter.powi(D as i32))
+            .sum()
+    }
+
+    /// The position of body `i` at the current time, wrapped into the box.
+    fn position_now(&self, i: usize) -> Vector<D> {
+        let b = &self.bodies[i];
+        add_scaled(&b.pos, self.time - b.time, &b.vel).map(|x| x.rem_euclid(self.box_len))
+    }
+
+    /// Every live particle at the current time.
+    pub fn particles(&self) -> Vec<Particle<D>> {
+        self.live()
+            .map(|i| Particle {
+                pos: self.position_now(i),
+                vel: self.bodies[i].vel,
+                diameter: self.bodies[i].diameter,
+                mass: self.mass[i],
+            })
+            .collect()
+    }
+
+    pub fn snapshot(&self) -> Snapshot {
+        let pad = |v: Vector<D>| -> [f32; 3] {
+            std::array::from_fn(|k| if k < D { v[k] as f32 } else { 0.0 })
+        };
+        let live: Vec<usize> = self.live().collect();
+        Snapshot {
+            time: self.time,
+            dim: D,
+            box_len: self.box_len,
+            positions: live.iter().map(|&i| pad(self.position_now(i))).collect(),
+            velocities: live.iter().map(|&i| pad(self.bodies[i].vel)).collect(),
+            diameters: live
+                .iter()
+                .map(|&i| self.bodies[i].diameter as f32)
+                .collect(),
+            masses: live.iter().map(|&i| self.mass[i] as f32).collect(),
+        }
+    }
+
+    /// The largest relative overlap 1 − r/σ_ij among all pairs (0 if none): a check for tests and
+    /// watchdogs, O(N) through the cells.
+    pub fn max_overlap(&self) -> f64 {
+        let mut worst: f64 = 0.0;
+        for i in self.live() {
+            self.for_each_neighbour(i, |k| {
+                if k > i {
+                    let dr = self.separation_now(i, k);
+                    let contact = 0.5 * (self.bodies[i].diameter + self.bodies[k].diameter);
+                    worst = worst.max(1.0 - norm2(&dr).sqrt() / contact);
+                }
+            });
+        }
+        worst
+    }
+
+    /// Runs every event up to and including time `t`, then sets the clock to `t`.
+    pub fn advance_to(&mut self, t: f64) -> Result<(), SimError> {
+        loop {
+            let (next, i) = self.queue.peek();
+            if next > t || next == f64::INFINITY {
+                break;
+            }
+            self.step(next, i)?;
+        }
+        self.time = self.time.max(t);
+        Ok(())
+    }
+
+    /// Runs events until `count` more collisions have happened (or nothing is left to happen).
+    pub fn advance_collisions(&mut self, count: u64) -> Result<(), SimError> {
+        let target = self.counters.collisions + count;
+        while self.counters.collisions < target {
+            let (next, i) = self.queue.peek();
+            if next == f64::INFINITY {
+                break;
+            }
+            self.step(next, i)?;
+        }
+        Ok(())
+    }
+
+    fn step(&mut self, t: f64, i: usize) -> Result<(), SimError> {
+        if t == self.stall_time {
+            self.stall_events += 1;
+            if self.stall_events > STALL_EVENTS {
+                return Err(SimError::Stalled {
+                    time: t,
+                    events: self.stall_events,
+                });
+            }
+        } else {
+            self.stall_time = t;
+            self.stall_events = 0;
+        }
+        self.time = t;
+        self.counters.events += 1;
+        let p = self.predictions[i];
+        if p.crossing_time <= p.collision_time {
+            self.cross(i);
+            return Ok(());
+        }
+        let j = p.partner as usize;
+        if self.alive[j] && self.predictions[j].count == p.partner_count {
+            self.collide(i, j)
+        } else {
+            self.counters.stale_events += 1;
+            self.predict(i);
+            Ok(())
+        }
+    }
+
+    #[inline(always)]
+    fn advance_body(&mut self, i: usize) {
+        let now = self.time;
+        let b = &mut self.bodies[i];
+        b.pos = add_scaled(&b.pos, now - b.time, &b.vel);
+        b.time = now;
+    }
+
+    /// r_k − r_i at the current time, nearest image.
+    #[inline(always)]
+    fn separation_now(&self, i: usize, k: usize) -> Vector<D> {
+        let (bi, bk) = (&self.bodies[i], &self.bodies[k]);
+        let ri = add_scaled(&bi.pos, self.time - bi.time, &bi.vel);
+        let rk = add_scaled(&bk.pos, self.time - bk.time, &bk.vel);
+        minimum_image(sub(&rk, &ri), self.box_len)
+    }
+
+    #[inline(always)]
+    fn pair_time(&self, i: usize, k: usize) -> f64 {
+        let dr = self.separation_now(i, k);
+        let (bi, bk) = (&self.bodies[i], &self.bodies[k]);
+        let dv = sub(&bk.vel, &bi.vel);
+        self.time + contact_time(&dr, &dv, 0.5 * (bi.diameter + bk.diameter))
+    }
+
+    #[inline(always)]
+    fn for_each_in_cells(&self, cells: &[u32], mut f: impl FnMut(usize)) {
+        for &c in cells {
+            let mut k = self.grid.head[c as usize];
+            while k != NONE {
+                f(k as usize);
+                k = self.grid.next[k as usize];
+            }
+        }
+    }
+
+    fn for_each_neighbour(&self, i: usize, mut f: impl FnMut(usize)) {
+        let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
+        self.for_each_in_cells(&cells[..len], |k| {
+            if k != i {
+                f(k)
+            }
+        });
+    }
+
+    /// The earliest collision of `i` with anyone in `cells`, if earlier than its current one.
+    fn scan_cells(&mut self, i: usize, cells: &[u32]) {
+        let (mut best, mut partner) = {
+            let p = &self.predictions[i];
+            (p.collision_time, p.partner)
+        };
+        self.for_each_in_cells(cells, |k| {
+            if k != i {
+                let t = self.pair_time(i, k);
+                if t < best {
+                    best = t;
+                    partner = k as u32;
+                }
+            }
+        });
+        let partner_count = self.predictions[partner as usize].count;
+        let p = &mut self.predictions[i];
+        if partner != p.partner || best != p.collision_time {
+            p.collision_time = best;
+            p.partner = partner;
+            p.partner_count = partner_count;
+        }
+    }
+
+    /// When `i` next leaves its cell, and through which wall.
+    #[inline(always)]
+    fn crossing(&self, i: usize) -> (f64, u8) {
+        let b = &self.bodies[i];
+        let coord = &self.grid.coord[i];
+        let (mut best, mut code) = (f64::INFINITY, 0u8);
+        for k in 0..D {
+            let v = b.vel[k];
+            if v == 0.0 {
+                continue;
+            }
+            let (lower, upper) = self.grid.walls(coord[k]);
+            let wall = if v > 0.0 { upper } else { lower };
+            let dt = (wall - b.pos[k]) / v;
+            if dt < best {
+                best = dt;
+                code = (2 * k) as u8 + (v > 0.0) as u8;
+            }
+        }
+        ((b.time + best.max(0.0)).max(self.time), code)
+    }
+
+    /// Predicts `i`'s next event from scratch and files it.
+    fn predict(&mut self, i: usize) {
+        let p = &mut self.predictions[i];
+        p.collision_time = f64::INFINITY;
+        p.partner = i as u32;
+        let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
+        self.scan_cells(i, &cells[..len]);
+        self.file(i);
+    }
+
+    fn file(&mut self, i: usize) {
+        let (t, code) = self.crossing(i);
+        let p = &mut self.predictions[i];
+        p.crossing_time = t;
+        p.crossing = code;
+        self.queue.update(i, p.collision_time.min(t));
+    }
+
+    fn cross(&mut self, i: usize) {
+        self.counters.cell_crossings += 1;
+        self.advance_body(i);
+        let code = self.predictions[i].crossing;
+        let (axis, forward) = ((code / 2) as usize, code % 2 == 1);
+        let old = self.grid.coord[i];
+        let (lower, upper) = self.grid.walls(old[axis]);
+        let mut coord = old;
+        coord[axis] = self.grid.step(old[axis], forward);
+        // Put the particle exactly on the wall it crosses, on the far side's coordinates.
+        self.bodies[i].pos[axis] = match (forward, coord[axis]) {
+            (true, 0) => 0.0,
+            (true, _) => upper,
+            (false, c) if c as usize + 1 == self.grid.cells_per_side => self.box_len,
+            (false, _) => lower,
+        };
+        self.grid.remove(i);
+        self.grid.insert(i, coord);
+        let (cells, len) = self.grid.new_layer(&coord, axis, forward);
+        self.scan_cells(i, &cells[..len]);
+        self.file(i);
+    }
+
+    fn collide(&mut self, i: usize, j: usize) -> Result<(), SimError> {
+        match self.rule {
+            CollisionRule::Merge => self.merge_cascade(i, j),
+            CollisionRule::Restitution { e, guard } => {
+                self.counters.collisions += 1;
+                self.advance_body(i);
+                self.advance_body(j);
+                let dr = minimum_image(sub(&self.bodies[j].pos, &self.bodies[i].pos), self.box_len);
+                let dv = sub(&self.bodies[j].vel, &self.bodies[i].vel);
+                let since = self.time - self.last_collision[i].max(self.last_collision[j]);
+                let normal_speed = (dot(&dr, &dv) / norm2(&dr).sqrt()).abs();
+                let e = guard.effective_restitution(e, since, normal_speed);
+                let b = bounce(&dr, &dv, self.mass[i], self.mass[j], e);
+                self.bodies[i].vel = add_scaled(&self.bodies[i].vel, 1.0, &b.dv_i);
+                self.bodies[j].vel = add_scaled(&self.bodies[j].vel, 1.0, &b.dv_j);
+                self.virial += b.virial;
+                self.energy_lost += b.energy_loss;
+                self.last_collision[i] = self.time;
+                self.last_collision[j] = self.time;
+                self.predictions[i].count += 1;
+                self.predictions[j].count += 1;
+                self.predict(i);
+                self.predict(j);
+                Ok(())
+            }
+        }
+    }
+
+    /// Merges `i` and `j`, then every sphere the result overlaps, until no overlap remains.
+    fn merge_cascade(&mut self, i: usize, j: usize) -> Result<(), SimError> {
+        let grid_before = self.counters.grid_rebuilds;
+        let mut survivor = self.merge_pair(i, j)?;
+        while let Some(k) = self.deepest_overlap(survivor) {
+            survivor = self.merge_pair(survivor, k)?;
+        }
+        if self.n_alive * 2 < self.n_at_regrid {
+            self.regrid(survivor);
+        }
+        if self.counters.grid_rebuilds != grid_before {
+            self.predict_all();
+        } else {
+            self.predict(survivor);
+        }
+        Ok(())
+    }
+
+    /// One merge; returns the survivor's index. Regrids (without predicting) if the new sphere
+    /// outgrew its cells.
+    fn merge_pair(&mut self, i: usize, j: usize) -> Result<usize, SimError> {
+        let (i, j) = (i.min(j), i.max(j));
+        self.counters.collisions += 1;
+        self.advance_body(i);
+        self.advance_body(j);
+        let (bi, bj) = (self.bodies[i], self.bodies[j]);
+        let dr = minimum_image(sub(&bj.pos, &bi.pos), self.box_len);
+        let m = merge(
+            &dr,
+            &bi.vel,
+            &bj.vel,
+            self.mass[i],
+            self.mass[j],
+            bi.diameter,
+            bj.diameter,
+        );
+        self.virial += m.virial;
+        self.energy_lost += m.energy_loss;
+        self.grid.remove(j);
+        self.alive[j] = false;
+        self.predictions[j].count += 1;
+        self.queue.update(j, f64::INFINITY);
+        self.n_alive -= 1;
+        let pos = add_scaled(&bi.pos, 1.0, &m.offset_from_i).map(|x| x.rem_euclid(self.box_len));
+        self.bodies[i] = Body {
+            pos,
+            vel: m.velocity,
+            time: self.time,
+            diameter: m.diameter,
+        };
+        self.mass[i] = m.mass;
+        self.last_collision[i] = self.time;
+        self.predictions[i].count += 1;
+        self.max_diameter = self.max_diameter.max(m.diameter);
+        self.check_size()?;
+        if m.diameter > self.grid.side {
+            return Ok(self.regrid(i));
+        }
+        self.grid.remove(i);
+        let coord = self.grid.coord_of(&pos);
+        self.grid.insert(i, coord);
+        Ok(i)
+    }
+
+    fn overlap_depth(&self, i: usize, k: usize) -> f64 {
+        let contact = 0.5 * (self.bodies[i].diameter + self.bodies[k].diameter);
+        let limit = contact * contact * (1.0 - OVERLAP_TOLERANCE);
+        limit - norm2(&self.separation_now(i, k))
+    }
+
+    fn deepest_overlap(&self, i: usize) -> Option<usize> {
+        let mut best: Option<(f64, usize)> = None;
+        self.for_each_neighbour(i, |k| {
+            let depth = self.overlap_depth(i, k);
+            if depth > 0.0 && best.is_none_or(|(d, _)| depth > d) {
+                best = Some((depth, k));
+            }
+        });
+        best.map(|(_, k)| k)
+    }
+
+    fn find_any_overlap(&self) -> Option<(usize, usize)> {
+        self.live()
+            .find_map(|i| self.deepest_overlap(i).map(|k| (i, k)))
+    }
+
+    /// The nearest image is only unambiguous while every contact distance is below L/2.
+    fn check_size(&self) -> Result<(), SimError> {
+        if self.max_diameter >= 0.5 * self.box_len && self.n_alive > 1 {
+            return Err(SimError::FiniteSize {
+                diameter: self.max_diameter,
+                box_len: self.box_len,
+                time: self.time,
+            });
+        }
+        Ok(())
+    }
+
+    /// Brings every particle to the current time, drops merged ones, and sizes a fresh grid for
+    /// the largest sphere and the live density. Predictions must be redone afterwards. Returns
+    /// the new index of particle `track`.
+    fn regrid(&mut self, track: usize) -> usize {
+        self.counters.grid_rebuilds += 1;
+        let live: Vec<usize> = self.live().collect();
+        let now = self.time;
+        let box_len = self.box_len;
+        self.bodies = live
+            .iter()
+            .map(|&i| {
+                let b = self.bodies[i];
+                let pos = add_scaled(&b.pos, now - b.time, &b.vel).map(|x| x.rem_euclid(box_len));
+                Body {
+                    pos,
+                    time: now,
+                    ..b
+                }
+            })
+            .collect();
+        self.mass = live.iter().map(|&i| self.mass[i]).collect();
+        self.last_collision = live.iter().map(|&i| self.last_collision[i]).collect();
+        self.predictions = live
+            .iter()
+            .map(|&i| Prediction {
+                count: 0,
+                ..self.predictions[i]
+            })
+            .collect();
+        self.alive = vec![true; live.len()];
+        self.n_alive = live.len();
+        self.n_at_regrid = live.len();
+        let volume = self.box_len.powi(D as i32);
+        let spacing = (CELL_OCCUPANCY * volume / self.n_alive.max(1) as f64).powf(1.0 / D as f64);
+        let side = self.max_diameter.max(spacing);
+        self.grid = Grid::new(self.box_len, side, self.n_alive);
+        for i in 0..self.n_alive {
+            let coord = self.grid.coord_of(&self.bodies[i].pos);
+            self.grid.insert(i, coord);
+        }
+        self.queue = EventQueue::new(&vec![f64::INFINITY; self.n_alive]);
+        live.partition_point(|&i| i < track)
+    }
+
+    fn predict_all(&mut self) {
+        for i in 0..self.bodies.len() {
+            self.predictions[i].collision_time = f64::INFINITY;
+            self.predictions[i].partner = i as u32;
+        }
+        let mut times = vec![f64::INFINITY; self.bodies.len()];
+        for (i, t) in times.iter_mut().enumerate() {
+            // Spheres merged away since the last regrid keep no event.
+            if !self.alive[i] {
+                continue;
+            }
+            let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
+            self.scan_cells(i, &cells[..len]);
+            let (tc, code) = self.crossing(i);
+            let p = &mut self.predictions[i];
+            p.crossing_time = tc;
+            p.crossing = code;
+            *t = p.collision_time.min(tc);
+        }
+        self.queue = EventQueue::new(&times);
+    }
+
+    /// Memory held by the engine, in bytes.
+    pub fn bytes(&self) -> usize {
+        self.bodies.capacity() * std::mem::size_of::<Body<D>>()
+            + self.mass.capacity() * 8
+            + self.last_collision.capacity() * 8
+            + self.alive.capacity()
+            + self.predictions.capacity() * std::mem::size_of::<Prediction>()
+            + self.grid.bytes()
+            + self.queue.bytes()
+    }
+}

@@ -1,0 +1,126 @@
+//! The event queue: one entry per particle (its earliest predicted event), in an indexed binary
+//! heap so that a particle's entry can be moved in place when its prediction changes. Keys sit
+//! beside the indices so that sifting reads one array.
+
+#[derive(Clone, Debug, Default)]
+pub struct EventQueue {
+    heap: Vec<(f64, u32)>,
+    slot: Vec<u32>,
+}
+
+impl EventQueue {
+    /// A queue holding particles `0..times.len()` with the given event times.
+    pub fn new(times: &[f64]) -> Self {
+        let mut queue = Self {
+            heap: times
+                .iter()
+                .enumerate()
+                .map(|(i, &t)| (t, i as u32))
+                .collect(),
+            slot: (0..times.len() as u32).collect(),
+        };
+        for k in (0..queue.heap.len() / 2).rev() {
+            queue.sift_down(k);
+        }
+        queue
+    }
+
+    pub fn len(&self) -> usize {
+        self.heap.len()
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.heap.is_empty()
+    }
+
+    /// The earliest event: (time, particle).
+    #[inline]
+    pub fn peek(&self) -> (f64, usize) {
+        let (t, i) = self.heap[0];
+        (t, i as usize)
+    }
+
+    pub fn time_of(&self, particle: usize) -> f64 {
+        self.heap[self.slot[particle] as usize].0
+    }
+
+    /// Changes a particle's event time.
+    #[inline]
+    pub fn update(&mut self, particle: usize, time: f64) {
+        let k = self.slot[particle] as usize;
+        let old = self.heap[k].0;
+        self.heap[k].0 = time;
+        if time < old {
+            self.sift_up(k);
+        } else {
+            self.sift_down(k);
+        }
+    }
+
+    fn sift_up(&mut self, mut k: usize) {
+        let entry = self.heap[k];
+        while k > 0 {
+            let parent = (k - 1) / 2;
+            if self.heap[parent].0 <= entry.0 {
+                break;
+            }
+            self.heap[k] = self.heap[parent];
+            self.slot[self.heap[k].1 as usize] = k as u32;
+            k = parent;
+        }
+        self.heap[k] = entry;
+        self.slot[entry.1 as usize] = k as u32;
+    }
+
+    fn sift_down(&mut self, mut k: usize) {
+        let n = self.heap.len();
+        let entry = self.heap[k];
+        loop {
+            let left = 2 * k + 1;
+            if left >= n {
+                break;
+            }
+            let right = left + 1;
+            let child = if right < n && self.heap[right].0 < self.heap[left].0 {
+                right
+            } else {
+                left
+            };
+            if self.heap[child].0 >= entry.0 {
+                break;
+            }
+            self.heap[k] = self.heap[child];
+            self.slot[self.heap[k].1 as usize] = k as u32;
+            k = child;
+        }
+        self.heap[k] = entry;
+        self.slot[entry.1 as usize] = k as u32;
+    }
+
+    pub fn bytes(&self) -> usize {
+        self.heap.capacity() * std::mem::size_of::<(f64, u32)>() + self.slot.capacity() * 4
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand::{RngExt, SeedableRng};
+
+    #[test]
+    fn pops_in_time_order_under_random_updates() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
+        let mut times: Vec<f64> = (0..500).map(|_| rng.random::<f64>()).collect();
+        let mut queue = EventQueue::new(&times);
+        for _ in 0..5000 {
+            let i = rng.random_range(0..times.len());
+            times[i] = rng.random::<f64>();
+            queue.update(i, times[i]);
+            let (t, p) = queue.peek();
+            let min = times.iter().cloned().fold(f64::INFINITY, f64::min);
+            assert_eq!(t, min);
+            assert_eq!(times[p], min);
+            assert_eq!(queue.time_of(i), times[i]);
+        }
+    }
+}
