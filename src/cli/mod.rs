@@ -18,6 +18,7 @@ pub struct Cli {
 #[derive(Subcommand, Debug)]
 pub enum Command {
     /// Simulate one system and write its time series and summary.
+    #[command(allow_negative_numbers = true)]
     Run(run::RunArgs),
     /// Measure engine throughput on the standard systems.
     Bench(bench::BenchArgs),
@@ -114,21 +115,18 @@ impl ModelArgs {
 const BYTES_PER_PARTICLE_ESTIMATE: u64 = 400;
 
 fn check_memory(n: usize) -> anyhow::Result<()> {
-    if n >= u32::MAX as usize {
-        return Err(usage(format!(
-            "--n {n} is too many; at most {} particles",
-            u32::MAX - 1
-        )));
-    }
     let needed = n as u64 * BYTES_PER_PARTICLE_ESTIMATE;
     if let Some(available) = available_memory()
         && needed > available
     {
         return Err(usage(format!(
-            "{n} particles need about {:.1} GiB of memory but only {:.1} GiB is available",
+            "--n {n}: that many particles need about {:.1} GiB of memory but only {:.1} GiB is available",
             needed as f64 / (1u64 << 30) as f64,
             available as f64 / (1u64 << 30) as f64
         )));
+    }
+    if n >= u32::MAX as usize {
+        return Err(usage(format!("--n {n} is too many; at most {} particles", u32::MAX - 1)));
     }
     Ok(())
 }
