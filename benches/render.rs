@@ -1,5 +1,6 @@
 //! Time to render and write a 2048 x 2048 PNG of 100,000 discs and of 100,000 spheres.
-//! `cargo bench --bench render` (release build); prints one line per case.
+//! `cargo bench --bench render` (release build); prints one line per case, the best of five
+//! runs, since on a shared machine the spread comes from the neighbours.
 
 use std::time::{Duration, Instant};
 
@@ -54,7 +55,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     for (name, snapshot) in [("discs (2D)", gas(2, 0.3)), ("spheres (3D)", gas(3, 0.1))] {
         for supersample in [1, 2] {
             let (mut draw, mut write) = (Vec::new(), Vec::new());
-            for _ in 0..3 {
+            for _ in 0..5 {
                 let t = Instant::now();
                 let image = headless.render_image(&snapshot, &view, SIDE, SIDE, supersample)?;
                 draw.push(t.elapsed());
@@ -63,17 +64,23 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 write.push(t.elapsed());
             }
             println!(
-                "{N} {name}, {SIDE}x{SIDE}, supersample {supersample}: render + readback {:.0?}, \
-                 PNG write {:.0?} (median of 3)",
-                median(&mut draw),
-                median(&mut write)
+                "{N} {name}, {SIDE}x{SIDE}, supersample {supersample}: render + readback {:.0} ms, \
+                 PNG write {:.0} ms",
+                best(&draw),
+                best(&write)
             );
         }
     }
     Ok(())
 }
 
-fn median(times: &mut [Duration]) -> Duration {
-    times.sort();
-    times[times.len() / 2]
+/// Milliseconds of the fastest run.
+fn best(times: &[Duration]) -> f64 {
+    times
+        .iter()
+        .copied()
+        .min()
+        .unwrap_or_default()
+        .as_secs_f64()
+        * 1e3
 }

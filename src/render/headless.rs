@@ -116,12 +116,12 @@ impl Headless {
         );
         self.gpu.queue.submit([encoder.finish()]);
 
-        let pixels = read_buffer(device, &readback, w, h, padded_row)?;
-        if supersample == 1 {
-            return RgbaImage::from_raw(w, h, pixels)
-                .ok_or_else(|| RenderError::Readback("the readback had the wrong size".into()));
+        let mut pixels = read_buffer(device, &readback, w, h, padded_row)?;
+        if supersample > 1 {
+            pixels = downsample(&pixels, w, supersample);
         }
-        Ok(downsample(&pixels, w, h, supersample))
+        RgbaImage::from_raw(width, height, pixels)
+            .ok_or_else(|| RenderError::Readback("the readback had the wrong size".into()))
     }
 
     /// [`render_image`](Self::render_image), then a PNG at `path`.
@@ -189,28 +189,34 @@ fn read_buffer(
 }
 
 /// Averages k x k blocks in linear light and encodes the mean back to the nearest sRGB byte.
-fn downsample(pixels: &[u8], width: u32, height: u32, k: u32) -> RgbaImage {
+fn downsample(pixels: &[u8], width: u32, k: u32) -> Vec<u8> {
     let decode: Vec<f32> = (0..=255).map(srgb_to_linear).collect();
     // Byte b is the nearest encoding of a linear value between midpoints[b - 1] and midpoints[b].
     let midpoints: Vec<f32> = decode.windows(2).map(|w| (w[0] + w[1]) / 2.0).collect();
-    let (ow, oh) = (width / k, height / k);
+    let k = k as usize;
     let norm = 1.0 / (k * k) as f32;
-    let mut out = RgbaImage::new(ow, oh);
-    for (x, y, p) in out.enumerate_pixels_mut() {
-        let mut sum = [0f32; 4];
-        for dy in 0..k {
-            let row = ((y * k + dy) * width + x * k) as usize * 4;
-            for px in pixels[row..row + 4 * k as usize].chunks_exact(4) {
-                for c in 0..3 {
-                    sum[c] += decode[px[c] as usize];
+    let row_bytes = 4 * width as usize;
+    let mut out = Vec::with_capacity(pixels.len() / (k * k));
+    // Sums for one output row, accumulated over its k input rows in memory order.
+    let mut sums = vec![0f32; 4 * width as usize / k];
+    for block_row in pixels.chunks_exact(k * row_bytes) {
+        sums.fill(0.0);
+        for row in block_row.chunks_exact(row_bytes) {
+            for (sum, block) in sums.chunks_exact_mut(4).zip(row.chunks_exact(4 * k)) {
+                for px in block.chunks_exact(4) {
+                    sum[0] += decode[px[0] as usize];
+                    sum[1] += decode[px[1] as usize];
+                    sum[2] += decode[px[2] as usize];
+                    sum[3] += px[3] as f32;
                 }
-                sum[3] += px[3] as f32;
             }
         }
-        for c in 0..3 {
-            p[c] = midpoints.partition_point(|&m| m < sum[c] * norm) as u8;
+        for sum in sums.chunks_exact(4) {
+            for &s in &sum[..3] {
+                out.push(midpoints.partition_point(|&m| m < s * norm) as u8);
+            }
+            out.push((sum[3] * norm).round() as u8);
         }
-        p[3] = (sum[3] * norm).round() as u8;
     }
     out
 }
