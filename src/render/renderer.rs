@@ -304,6 +304,8 @@ impl Renderer {
 
     /// Clears `target` to the background and draws what was last prepared (only the background
     /// before the first `prepare`). The pass is recorded into `encoder`; submit it as usual.
+    /// Uploads go through `queue.write_buffer`, which lands at the next submit: submit between
+    /// two renders with one renderer, or keep one renderer per view.
     pub fn render(
         &mut self,
         encoder: &mut wgpu::CommandEncoder,
