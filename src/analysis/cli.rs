@@ -1,0 +1,235 @@
+//! `clump analyze DIR... [--out OUT]`: ensemble average, exponents, tables and figures.
+use std::fs;
+use std::path::{Path, PathBuf};
+
+use super::AnalysisError;
+use super::ensemble::{Ensemble, create_dir, find_runs, write_csv};
+use super::exponents::{
+    Analysis, AnalysisOptions, DEFAULT_MIN_PARTICLES, DEFAULT_WINDOW, ExponentReport, Interval,
+    RangeSelect, analyze,
+};
+use super::plot::write_plots;
+
+/// Options of `clump analyze`.
+#[derive(Debug, Clone, clap::Args)]
+pub struct AnalyzeArgs {
+    /// Run directories (each with timeseries.csv), or parents holding run-NNN/ run directories;
+    /// all runs are averaged into one ensemble.
+    #[arg(required = true, value_name = "DIR")]
+    pub dirs: Vec<PathBuf>,
+    /// Output directory [default: DIR/analysis for the first DIR].
+    #[arg(long, value_name = "OUT")]
+    pub out: Option<PathBuf>,
+    /// Space dimension, overriding config.dim of the runs' summary.json.
+    #[arg(long, value_parser = clap::value_parser!(u8).range(1..=3))]
+    pub dim: Option<u8>,
+    /// Width of the sliding window for the instantaneous exponents, as a factor in t (> 1).
+    #[arg(long, default_value_t = DEFAULT_WINDOW, value_name = "FACTOR")]
+    pub window: f64,
+    /// Fit θ_i = θ − A·E over this energy range instead of the automatic one.
+    #[arg(long, value_name = "EMIN,EMAX", conflicts_with = "theta_time")]
+    pub theta_range: Option<Interval>,
+    /// Fit θ_i over this time range instead of the automatic one.
+    #[arg(long, value_name = "TMIN,TMAX")]
+    pub theta_time: Option<Interval>,
+    /// Fit ζ_i = ζ − C/m over this range of 1/m instead of the automatic one.
+    #[arg(long, value_name = "INVM_MIN,INVM_MAX", conflicts_with = "zeta_time")]
+    pub zeta_range: Option<Interval>,
+    /// Fit ζ_i (and z) over this time range instead of the automatic one.
+    #[arg(long, value_name = "TMIN,TMAX")]
+    pub zeta_time: Option<Interval>,
+    /// Automatic fit ranges end where fewer particles (clusters) than this remain on average.
+    #[arg(long, default_value_t = DEFAULT_MIN_PARTICLES, value_name = "N")]
+    pub min_particles: f64,
+    /// Write the tables and exponents.json but no PNG figures.
+    #[arg(long)]
+    pub no_plots: bool,
+}
+
+impl AnalyzeArgs {
+    fn options(&self) -> Result<AnalysisOptions, AnalysisError> {
+        let select = |value: Option<Interval>, time: Option<Interval>, flags: (&str, &str)| match (
+            value, time,
+        ) {
+            (Some(_), Some(_)) => Err(AnalysisError::Input(format!(
+                "{} and {} both choose the same fit range; give only one",
+                flags.0, flags.1
+            ))),
+            (Some(v), None) => Ok(RangeSelect::Value(v)),
+            (None, Some(t)) => Ok(RangeSelect::Time(t)),
+            (None, None) => Ok(RangeSelect::Auto),
+        };
+        Ok(AnalysisOptions {
+            dim: self.dim.map(usize::from),
+            window: self.window,
+            theta: select(
+                self.theta_range,
+                self.theta_time,
+                ("--theta-range", "--theta-time"),
+            )?,
+            zeta: select(
+                self.zeta_range,
+                self.zeta_time,
+                ("--zeta-range", "--zeta-time"),
+            )?,
+            min_particles: self.min_particles,
+        })
+    }
+}
+
+/// Runs `clump analyze`: writes `ensemble.csv`, `instantaneous.csv`, `fits.csv`,
+/// `exponents.json` and the PNG figures into the output directory, prints a summary, and
+/// returns the report.
+pub fn run_analyze(args: &AnalyzeArgs) -> Result<ExponentReport, AnalysisError> {
+    let options = args.options()?;
+    let runs = find_runs(&args.dirs)?;
+    let ensemble = Ensemble::load(&runs)?;
+    let analysis = analyze(&ensemble, &options)?;
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| args.dirs[0].join("analysis"));
+    create_dir(&out)?;
+    ensemble.write_csv(&out.join("ensemble.csv"))?;
+    write_instantaneous(&analysis, &out.join("instantaneous.csv"))?;
+    write_fits(&analysis, &out.join("fits.csv"))?;
+    let json_path = out.join("exponents.json");
+    let json = serde_json::to_string_pretty(&analysis.report).expect("report serialises");
+    fs::write(&json_path, json + "\n").map_err(|source| AnalysisError::Write {
+        path: json_path.clone(),
+        source,
+    })?;
+    if !args.no_plots {
+        write_plots(&analysis, &out)?;
+    }
+    print_summary(&analysis.report, &out);
+    Ok(analysis.report)
+}
+
+fn print_summary(r: &ExponentReport, out: &Path) {
+    let range = |f: &super::exponents::FitRange| {
+        format!(
+            "{} {} = {:.3e}..{:.3e}, t = {:.3e}..{:.3e}, {} samples",
+            f.selection, f.variable, f.min, f.max, f.t_min, f.t_max, f.points
+        )
+    };
+    println!(
+        "{} run(s), d = {}{}",
+        r.runs,
+        r.dim,
+        r.model
+            .as_deref()
+            .map_or(String::new(), |m| format!(", {m}"))
+    );
+    println!(
+        "theta = {:.4} ± {:.4}   (A = {:.4}; {})",
+        r.theta,
+        r.theta_err,
+        r.a,
+        range(&r.theta_range)
+    );
+    println!(
+        "zeta  = {:.4} ± {:.4}   ({})",
+        r.zeta,
+        r.zeta_err,
+        range(&r.zeta_range)
+    );
+    println!(
+        "z     = {:.4} ± {:.4}   -> d/(1 + d z) = {:.4} ± {:.4}",
+        r.z, r.z_err, r.zeta_from_z, r.zeta_from_z_err
+    );
+    println!(
+        "2 zeta + d theta = {:.4} ± {:.4} (hyperscaling: {}), CPY 2d/(d+2) = {:.4}",
+        r.hyperscaling_sum, r.hyperscaling_sum_err, r.hyperscaling_target, r.cpy
+    );
+    for note in &r.notes {
+        eprintln!("note: {note}");
+    }
+    println!("errors: {}", r.error_method);
+    println!("wrote {}", out.display());
+}
+
+fn num(v: f64) -> String {
+    v.to_string()
+}
+
+fn write_instantaneous(a: &Analysis, path: &Path) -> Result<(), AnalysisError> {
+    let (r, c) = (&a.report, &a.curves);
+    let header = [
+        "t",
+        "energy_ratio",
+        "energy_ratio_err",
+        "theta_i",
+        "theta_i_err",
+        "theta_i_fit",
+        "in_theta_fit",
+        "mean_mass",
+        "mean_mass_err",
+        "inv_mass",
+        "zeta_i",
+        "zeta_i_err",
+        "zeta_i_fit",
+        "in_zeta_fit",
+        "v_rms",
+        "z_i",
+        "n_particles",
+    ]
+    .map(String::from);
+    let rows: Vec<Vec<String>> = (0..c.t.len())
+        .map(|i| {
+            let (e, inv_m) = (c.energy[i], 1.0 / c.mass[i]);
+            vec![
+                num(c.t[i]),
+                num(c.energy[i]),
+                num(c.energy_err[i]),
+                num(c.local.theta_i[i]),
+                num(c.theta_i_err[i]),
+                num(r.theta - r.a * e),
+                u8::from(c.theta_rows.contains(&i)).to_string(),
+                num(c.mass[i]),
+                num(c.mass_err[i]),
+                num(inv_m),
+                num(c.local.zeta_i[i]),
+                num(c.zeta_i_err[i]),
+                num(r.zeta - r.zeta_slope * inv_m),
+                u8::from(c.zeta_rows.contains(&i)).to_string(),
+                num(c.v_rms[i]),
+                num(c.local.z_i[i]),
+                num(c.n_particles[i]),
+            ]
+        })
+        .collect();
+    write_csv(path, &header, &rows)
+}
+
+fn write_fits(a: &Analysis, path: &Path) -> Result<(), AnalysisError> {
+    let (r, c) = (&a.report, &a.curves);
+    let header = [
+        "t",
+        "energy_ratio",
+        "energy_fit",
+        "energy_fit_free",
+        "mean_mass",
+        "mass_fit",
+        "v_rms",
+        "v_rms_fit",
+    ]
+    .map(String::from);
+    let opt = |v: Option<f64>| num(v.unwrap_or(f64::NAN));
+    let rows: Vec<Vec<String>> = (0..c.t.len())
+        .map(|i| {
+            let t = c.t[i];
+            vec![
+                num(t),
+                num(c.energy[i]),
+                opt(r.energy_curve(t)),
+                opt(r.energy_curve_free(t)),
+                num(c.mass[i]),
+                opt(r.mass_curve(t)),
+                num(c.v_rms[i]),
+                num(r.v_rms_prefactor * c.mass[i].powf(-r.z)),
+            ]
+        })
+        .collect();
+    write_csv(path, &header, &rows)
+}

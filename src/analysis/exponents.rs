@@ -1,0 +1,953 @@
+//! Instantaneous exponents and their extrapolation (Huse's method, as used in the paper).
+//!
+//! From the ensemble mean we compute, on a sliding window of a fixed factor in t,
+//! θ_i = −d ln E/d ln t, ζ_i = d ln m/d ln t and z_i = −d ln v_rms/d ln m. The asymptotic
+//! exponents are the intercepts of straight lines θ_i = θ − A·E and ζ_i = ζ − C/m, and
+//! z is the slope of ln v_rms against ln m over the ζ fit range.
+//!
+//! **Automatic fit ranges.** Candidates for the θ fit are samples with E ≤ 0.5 (the paper finds
+//! θ_i linear in E there and bent above) and for the ζ fit samples with m ≥ 2 m(0) (the same
+//! "one halving/doubling" criterion for the mass). Both also need at least `min_particles`
+//! particles (clusters) on average: with fewer, the averages are dominated by a handful of
+//! clusters and finite-size effects take over. Among the candidates we take the longest run of
+//! consecutive samples on which a straight line is consistent with the data: χ²/dof, measured
+//! in the pointwise errors of the instantaneous exponent, must not exceed
+//! max(2, 2·χ²_min/dof), where χ²_min/dof is the best value over the shortest allowed ranges
+//! (two window widths). The relative part keeps the test meaningful when the pointwise errors
+//! are only roughly known (a single run). A late-time bend (finite size) or the early bend
+//! above E ≈ 0.5 makes a range fail and so ends it.
+//!
+//! **Errors.** With K ≥ 2 runs every number is recomputed K times with one run left out
+//! (same fit samples each time) and its jackknife standard error
+//! √((K−1)/K · Σ_j (x_j − x̄)²) is reported. The jackknife sees the true run-to-run
+//! fluctuations, including the strong correlations between neighbouring θ_i that share window
+//! samples, which the least-squares standard error ignores. With one run only the
+//! least-squares errors are available; they underestimate the uncertainty and the report says
+//! so.
+use std::f64::consts::PI;
+use std::str::FromStr;
+
+use serde::Serialize;
+
+use super::AnalysisError;
+use super::ensemble::Ensemble;
+use super::fit::{LineFit, fit_line, levenberg_marquardt, sliding_fits};
+
+pub const DEFAULT_WINDOW: f64 = 1.6;
+pub const DEFAULT_MIN_PARTICLES: f64 = 100.0;
+/// Upper end of the linear θ_i(E) regime found in the paper (Sec. IV A).
+const THETA_MAX_ENERGY: f64 = 0.5;
+/// ζ candidates need the mass at least doubled, the counterpart of E ≤ E(0)/2.
+const ZETA_MIN_MASS_FACTOR: f64 = 2.0;
+/// Pointwise errors of θ_i and ζ_i are floored here, so that nearly noiseless data are not cut
+/// by the window's own O(h²) bias.
+const SIGMA_FLOOR: f64 = 2e-3;
+const CHI2_ACCEPT: f64 = 2.0;
+/// Largest mean normalised residual allowed over a window's worth of samples at a range end.
+const END_ACCEPT: f64 = 2.0;
+/// The shortest fit range allowed, in window widths, and in samples at least.
+const MIN_RANGE_WINDOWS: usize = 2;
+const MIN_RANGE_POINTS: usize = 12;
+
+/// A closed interval `lo,hi` given on the command line.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Interval {
+    pub lo: f64,
+    pub hi: f64,
+}
+
+impl Interval {
+    fn contains(&self, v: f64) -> bool {
+        v >= self.lo && v <= self.hi
+    }
+}
+
+impl FromStr for Interval {
+    type Err = String;
+
+    fn from_str(s: &str) -> Result<Self, Self::Err> {
+        let parts: Vec<&str> = s.split(',').map(str::trim).collect();
+        let nums: Option<Vec<f64>> = parts.iter().map(|p| p.parse().ok()).collect();
+        match nums.as_deref() {
+            Some(&[lo, hi]) if lo.is_finite() && hi.is_finite() && lo >= 0.0 && lo < hi => {
+                Ok(Self { lo, hi })
+            }
+            _ => Err(format!(
+                "expected two numbers LO,HI with 0 ≤ LO < HI, got '{s}'"
+            )),
+        }
+    }
+}
+
+/// How the samples of one exponent fit are chosen.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum RangeSelect {
+    /// The longest linear range among the candidates (see the module documentation).
+    Auto,
+    /// All samples whose abscissa (E for θ, 1/m for ζ) lies in the interval.
+    Value(Interval),
+    /// All samples whose time lies in the interval.
+    Time(Interval),
+}
+
+#[derive(Debug, Clone)]
+pub struct AnalysisOptions {
+    /// Overrides the dimension read from `summary.json`.
+    pub dim: Option<usize>,
+    /// Width of the sliding window as a factor in t (> 1).
+    pub window: f64,
+    pub theta: RangeSelect,
+    pub zeta: RangeSelect,
+    /// Automatic ranges end where fewer particles than this remain.
+    pub min_particles: f64,
+}
+
+impl Default for AnalysisOptions {
+    fn default() -> Self {
+        Self {
+            dim: None,
+            window: DEFAULT_WINDOW,
+            theta: RangeSelect::Auto,
+            zeta: RangeSelect::Auto,
+            min_particles: DEFAULT_MIN_PARTICLES,
+        }
+    }
+}
+
+/// The samples of one fit and how they were chosen.
+#[derive(Debug, Clone, Serialize)]
+pub struct FitRange {
+    /// "automatic", or the flag that set it.
+    pub selection: String,
+    /// The abscissa of the fit: "E" or "1/m".
+    pub variable: String,
+    pub min: f64,
+    pub max: f64,
+    pub t_min: f64,
+    pub t_max: f64,
+    pub points: usize,
+    /// χ²/dof of the straight line in units of the pointwise errors of the exponent.
+    pub chi2_per_dof: f64,
+}
+
+/// E = (θ/A)/(1 + a0 t^θ) fitted to ln E over the θ fit range.
+#[derive(Debug, Clone, Serialize)]
+pub struct EnergyFit {
+    pub theta: f64,
+    #[serde(rename = "A")]
+    pub a: f64,
+    pub a0: f64,
+    /// rms of ln(E/fit) over the fit range.
+    pub rms_log_residual: f64,
+    /// rms of ln(E/fit) from the first sample to the end of the fit range.
+    pub rms_log_residual_to_fit_end: f64,
+}
+
+/// m = m0 + B0 t^ζ fitted to ln m over the ζ fit range.
+#[derive(Debug, Clone, Serialize)]
+pub struct MassFit {
+    pub m0: f64,
+    pub zeta: f64,
+    #[serde(rename = "B0")]
+    pub b0: f64,
+    pub rms_log_residual: f64,
+    pub rms_log_residual_to_fit_end: f64,
+}
+
+/// Everything `exponents.json` holds.
+#[derive(Debug, Clone, Serialize)]
+pub struct ExponentReport {
+    pub version: String,
+    pub dim: usize,
+    pub model: Option<String>,
+    pub runs: usize,
+    pub run_dirs: Vec<String>,
+    pub window_factor: f64,
+    pub min_particles: f64,
+    pub error_method: String,
+    pub theta: f64,
+    pub theta_err: f64,
+    #[serde(rename = "A")]
+    pub a: f64,
+    #[serde(rename = "A_err")]
+    pub a_err: f64,
+    pub zeta: f64,
+    pub zeta_err: f64,
+    /// Slope C of ζ_i = ζ − C/m.
+    pub zeta_slope: f64,
+    pub zeta_slope_err: f64,
+    pub z: f64,
+    pub z_err: f64,
+    /// c of the fit v_rms = c·m^(−z).
+    pub v_rms_prefactor: f64,
+    /// ζ = d/(1 + d z), the paper's Eq. (10).
+    pub zeta_from_z: f64,
+    pub zeta_from_z_err: f64,
+    /// 2ζ + dθ, which hyperscaling sets to 2d.
+    pub hyperscaling_sum: f64,
+    pub hyperscaling_sum_err: f64,
+    pub hyperscaling_target: f64,
+    /// The CPY value 2d/(d + 2) of θ and ζ.
+    pub cpy: f64,
+    /// Initial mass used in m = m0 + B0 t^ζ.
+    pub m0: f64,
+    pub theta_range: FitRange,
+    pub zeta_range: FitRange,
+    /// z is fitted over the samples of the ζ range.
+    pub z_range: FitRange,
+    pub energy_fit: Option<EnergyFit>,
+    pub energy_fit_free: Option<EnergyFit>,
+    pub mass_fit: Option<MassFit>,
+    pub notes: Vec<String>,
+}
+
+/// The ensemble-mean curves and their instantaneous exponents, on the samples with t > 0 and
+/// positive E, m and v_rms. Undefined values (window incomplete) are NaN.
+#[derive(Debug, Clone)]
+pub struct Curves {
+    pub t: Vec<f64>,
+    pub energy: Vec<f64>,
+    pub energy_err: Vec<f64>,
+    pub mass: Vec<f64>,
+    pub mass_err: Vec<f64>,
+    pub v_rms: Vec<f64>,
+    pub n_particles: Vec<f64>,
+    pub local: Local,
+    /// Pointwise standard errors of θ_i and ζ_i (jackknife, or window fit with one run).
+    pub theta_i_err: Vec<f64>,
+    pub zeta_i_err: Vec<f64>,
+    pub theta_rows: Vec<usize>,
+    pub zeta_rows: Vec<usize>,
+}
+
+/// Sliding-window results for one sample (the full ensemble or a jackknife sample).
+#[derive(Debug, Clone)]
+pub struct Local {
+    pub theta_i: Vec<f64>,
+    pub zeta_i: Vec<f64>,
+    pub z_i: Vec<f64>,
+    theta_fit_err: Vec<f64>,
+    zeta_fit_err: Vec<f64>,
+}
+
+/// The analysis result: the report and the curves behind it.
+#[derive(Debug, Clone)]
+pub struct Analysis {
+    pub report: ExponentReport,
+    pub curves: Curves,
+}
+
+struct Series {
+    t: Vec<f64>,
+    e: Vec<f64>,
+    m: Vec<f64>,
+    v: Vec<f64>,
+}
+
+/// The fitted numbers of one sample.
+#[derive(Debug, Clone, Copy)]
+struct Estimate {
+    theta: LineFit,
+    zeta: LineFit,
+    velocity: LineFit,
+}
+
+impl Estimate {
+    /// θ, A, ζ, C, z, ζ(z), 2ζ + dθ: the quantities that get jackknife errors.
+    fn values(&self, dim: f64) -> [f64; 7] {
+        let (theta, zeta, z) = (
+            self.theta.intercept,
+            self.zeta.intercept,
+            -self.velocity.slope,
+        );
+        [
+            theta,
+            -self.theta.slope,
+            zeta,
+            -self.zeta.slope,
+            z,
+            dim / (1.0 + dim * z),
+            2.0 * zeta + dim * theta,
+        ]
+    }
+
+    /// Least-squares errors of [`Self::values`], for a single run. The sum combines θ and ζ
+    /// errors as if independent.
+    fn fit_errors(&self, dim: f64) -> [f64; 7] {
+        let z = -self.velocity.slope;
+        [
+            self.theta.intercept_err,
+            self.theta.slope_err,
+            self.zeta.intercept_err,
+            self.zeta.slope_err,
+            self.velocity.slope_err,
+            dim * dim / (1.0 + dim * z).powi(2) * self.velocity.slope_err,
+            (4.0 * self.zeta.intercept_err.powi(2) + (dim * self.theta.intercept_err).powi(2))
+                .sqrt(),
+        ]
+    }
+}
+
+/// Runs the whole exponent analysis on an ensemble.
+pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, AnalysisError> {
+    let dim = match (opts.dim, ens.dim) {
+        (Some(d), _) | (None, Some(d)) => d,
+        (None, None) => {
+            return Err(AnalysisError::Input(format!(
+                "{} has no config.dim in summary.json; give the dimension with --dim 1, 2 or 3",
+                ens.run_dirs[0].display()
+            )));
+        }
+    };
+    if !(1..=3).contains(&dim) {
+        return Err(AnalysisError::Input(format!(
+            "the dimension must be 1, 2 or 3 (--dim or config.dim), got {dim}"
+        )));
+    }
+    if !(opts.window > 1.0 && opts.window.is_finite()) {
+        return Err(AnalysisError::Input(format!(
+            "--window must be a factor in t greater than 1, got {}",
+            opts.window
+        )));
+    }
+    if opts.min_particles.is_nan() || opts.min_particles < 0.0 {
+        return Err(AnalysisError::Input(format!(
+            "--min-particles must be a non-negative number, got {}",
+            opts.min_particles
+        )));
+    }
+    let dimf = dim as f64;
+    let k = ens.num_runs();
+    let half = 0.5 * opts.window.ln();
+
+    let col = |name: &str| {
+        ens.column_index(name)
+            .expect("required column checked on load")
+    };
+    let cols = [
+        col("t"),
+        col("energy_ratio"),
+        col("mean_mass"),
+        col("v_rms"),
+    ];
+    let n_col = col("n_particles");
+    let full = ens.mean.clone();
+    let jack: Vec<Vec<Vec<f64>>> = if k >= 2 {
+        (0..k).map(|j| ens.mean_excluding(Some(j))).collect()
+    } else {
+        Vec::new()
+    };
+
+    // A sample enters only if every jackknife sample can take its logarithms too.
+    let rows: Vec<usize> = (0..ens.num_samples())
+        .filter(|&i| {
+            std::iter::once(&full)
+                .chain(&jack)
+                .all(|s| cols.iter().all(|&c| s[c][i] > 0.0 && s[c][i].is_finite()))
+        })
+        .collect();
+    if rows.len() < 3 {
+        return Err(AnalysisError::Input(format!(
+            "{}: fewer than three samples have t > 0 and positive energy_ratio, mean_mass and v_rms",
+            ens.run_dirs[0].display()
+        )));
+    }
+    let series = |s: &[Vec<f64>]| {
+        let pick = |c: usize| rows.iter().map(|&i| s[c][i]).collect::<Vec<f64>>();
+        Series {
+            t: pick(cols[0]),
+            e: pick(cols[1]),
+            m: pick(cols[2]),
+            v: pick(cols[3]),
+        }
+    };
+    let s_full = series(&full);
+    let local = local_exponents(&s_full, half);
+    if local.theta_i.iter().all(|v| v.is_nan()) {
+        return Err(AnalysisError::Input(format!(
+            "--window {} leaves no complete window with three samples in t = {}..{}; use a wider window or longer runs",
+            opts.window,
+            s_full.t[0],
+            s_full.t[s_full.t.len() - 1]
+        )));
+    }
+    let jack_series: Vec<Series> = jack.iter().map(|s| series(s)).collect();
+    let jack_local: Vec<Local> = jack_series
+        .iter()
+        .map(|s| local_exponents(s, half))
+        .collect();
+
+    let u: Vec<f64> = s_full.t.iter().map(|t| t.ln()).collect();
+    let (theta_i_err, zeta_i_err) = if k >= 2 {
+        (
+            jackknife_pointwise(&jack_local, |l| &l.theta_i),
+            jackknife_pointwise(&jack_local, |l| &l.zeta_i),
+        )
+    } else {
+        (local.theta_fit_err.clone(), local.zeta_fit_err.clone())
+    };
+    let sigma_theta = smoothed_sigma(&u, &theta_i_err, half);
+    let sigma_zeta = smoothed_sigma(&u, &zeta_i_err, half);
+
+    let n_particles: Vec<f64> = rows.iter().map(|&i| full[n_col][i]).collect();
+    let m0 = initial_mass(ens, cols[0], cols[2], dim);
+    let window_points = points_per_window(&u, half);
+    let min_points = MIN_RANGE_POINTS.max(MIN_RANGE_WINDOWS * window_points);
+    let inv_m: Vec<f64> = s_full.m.iter().map(|m| 1.0 / m).collect();
+    let mut notes = ens.notes.clone();
+
+    let theta_sel = select_range(
+        &RangeSpec {
+            name: "θ",
+            flags: ("--theta-range", "--theta-time"),
+            variable: "E",
+            select: opts.theta,
+            candidate: &|i| s_full.e[i] <= THETA_MAX_ENERGY && n_particles[i] >= opts.min_particles,
+            auto_rule: format!(
+                "E ≤ {THETA_MAX_ENERGY} and n_particles ≥ {}",
+                opts.min_particles
+            ),
+        },
+        &s_full.t,
+        &s_full.e,
+        &local.theta_i,
+        &sigma_theta,
+        (min_points, window_points),
+        &mut notes,
+    )?;
+    let zeta_sel = select_range(
+        &RangeSpec {
+            name: "ζ",
+            flags: ("--zeta-range", "--zeta-time"),
+            variable: "1/m",
+            select: opts.zeta,
+            candidate: &|i| {
+                s_full.m[i] >= ZETA_MIN_MASS_FACTOR * m0 && n_particles[i] >= opts.min_particles
+            },
+            auto_rule: format!(
+                "m ≥ {ZETA_MIN_MASS_FACTOR}·m0 = {} and n_particles ≥ {}",
+                ZETA_MIN_MASS_FACTOR * m0,
+                opts.min_particles
+            ),
+        },
+        &s_full.t,
+        &inv_m,
+        &local.zeta_i,
+        &sigma_zeta,
+        (min_points, window_points),
+        &mut notes,
+    )?;
+    let (theta_rows, theta_range) = theta_sel;
+    let (zeta_rows, zeta_range) = zeta_sel;
+
+    let estimate_of = |s: &Series, l: &Local| estimate(s, l, &theta_rows, &zeta_rows);
+    let est = estimate_of(&s_full, &local).ok_or_else(|| {
+        AnalysisError::Input("the fit samples have no spread in E, 1/m or m to fit a line".into())
+    })?;
+    let values = est.values(dimf);
+    let (errors, error_method) = if k >= 2 {
+        let samples: Option<Vec<[f64; 7]>> = jack_series
+            .iter()
+            .zip(&jack_local)
+            .map(|(s, l)| estimate_of(s, l).map(|e| e.values(dimf)))
+            .collect();
+        let samples = samples.ok_or_else(|| {
+            AnalysisError::Input(
+                "a leave-one-run-out sample has no spread in its fit samples".into(),
+            )
+        })?;
+        let mut errs = [0.0; 7];
+        for (q, err) in errs.iter_mut().enumerate() {
+            let xs: Vec<f64> = samples.iter().map(|s| s[q]).collect();
+            *err = jackknife_error(&xs);
+        }
+        (
+            errs,
+            format!(
+                "jackknife over the {k} runs (leave one run out, same fit samples), \
+                 standard errors"
+            ),
+        )
+    } else {
+        notes.push(
+            "a single run: errors are least-squares standard errors of the fits, which treat \
+             neighbouring instantaneous exponents as independent and so underestimate the \
+             uncertainty; analyse several runs for jackknife errors"
+                .into(),
+        );
+        (
+            est.fit_errors(dimf),
+            "least-squares standard errors of the fits (one run)".into(),
+        )
+    };
+    if ens.model.as_deref() == Some("ggm") {
+        notes.push(
+            "GGM: the hyperscaling relation 2ζ + dθ = 2d belongs to the BAM; the paper finds \
+             that the granular gas does not obey it for d > 1"
+                .into(),
+        );
+    }
+
+    let (theta, a, zeta) = (values[0], values[1], values[2]);
+    let energy_fit = fit_energy_fixed(&s_full, &theta_rows, theta, a);
+    if energy_fit.is_none() {
+        notes.push(format!(
+            "E = (θ/A)/(1 + a0 t^θ) could not be fitted with θ = {theta}, A = {a}"
+        ));
+    }
+    let energy_fit_free = energy_fit
+        .as_ref()
+        .and_then(|f| fit_energy_free(&s_full, &theta_rows, f));
+    let mass_fit = fit_mass(&s_full, &zeta_rows, m0, zeta);
+
+    let z_range = FitRange {
+        variable: "m".into(),
+        min: zeta_rows
+            .iter()
+            .map(|&i| s_full.m[i])
+            .fold(f64::INFINITY, f64::min),
+        max: zeta_rows.iter().map(|&i| s_full.m[i]).fold(0.0, f64::max),
+        chi2_per_dof: f64::NAN,
+        ..zeta_range.clone()
+    };
+    let report = ExponentReport {
+        version: env!("CARGO_PKG_VERSION").into(),
+        dim,
+        model: ens.model.clone(),
+        runs: k,
+        run_dirs: ens
+            .run_dirs
+            .iter()
+            .map(|p| p.display().to_string())
+            .collect(),
+        window_factor: opts.window,
+        min_particles: opts.min_particles,
+        error_method,
+        theta,
+        theta_err: errors[0],
+        a,
+        a_err: errors[1],
+        zeta,
+        zeta_err: errors[2],
+        zeta_slope: values[3],
+        zeta_slope_err: errors[3],
+        z: values[4],
+        z_err: errors[4],
+        v_rms_prefactor: est.velocity.intercept.exp(),
+        zeta_from_z: values[5],
+        zeta_from_z_err: errors[5],
+        hyperscaling_sum: values[6],
+        hyperscaling_sum_err: errors[6],
+        hyperscaling_target: 2.0 * dimf,
+        cpy: 2.0 * dimf / (dimf + 2.0),
+        m0,
+        theta_range,
+        zeta_range,
+        z_range,
+        energy_fit,
+        energy_fit_free,
+        mass_fit,
+        notes,
+    };
+
+    let err_of = |name: &str| {
+        let e = ens.std_error(ens.column_index(name).expect("required column"));
+        rows.iter().map(|&i| e[i]).collect::<Vec<f64>>()
+    };
+    let curves = Curves {
+        energy_err: err_of("energy_ratio"),
+        mass_err: err_of("mean_mass"),
+        t: s_full.t,
+        energy: s_full.e,
+        mass: s_full.m,
+        v_rms: s_full.v,
+        n_particles,
+        local,
+        theta_i_err,
+        zeta_i_err,
+        theta_rows,
+        zeta_rows,
+    };
+    Ok(Analysis { report, curves })
+}
+
+fn local_exponents(s: &Series, half: f64) -> Local {
+    let u: Vec<f64> = s.t.iter().map(|t| t.ln()).collect();
+    let le: Vec<f64> = s.e.iter().map(|v| v.ln()).collect();
+    let lm: Vec<f64> = s.m.iter().map(|v| v.ln()).collect();
+    let lv: Vec<f64> = s.v.iter().map(|v| v.ln()).collect();
+    let fe = sliding_fits(&u, &u, &le, half);
+    let fm = sliding_fits(&u, &u, &lm, half);
+    let fv = sliding_fits(&u, &lm, &lv, half);
+    let map = |fits: &[Option<LineFit>], f: fn(&LineFit) -> f64| -> Vec<f64> {
+        fits.iter()
+            .map(|fit| fit.as_ref().map_or(f64::NAN, f))
+            .collect()
+    };
+    Local {
+        theta_i: map(&fe, |f| -f.slope),
+        zeta_i: map(&fm, |f| f.slope),
+        z_i: map(&fv, |f| -f.slope),
+        theta_fit_err: map(&fe, |f| f.slope_err),
+        zeta_fit_err: map(&fm, |f| f.slope_err),
+    }
+}
+
+fn estimate(s: &Series, l: &Local, theta_rows: &[usize], zeta_rows: &[usize]) -> Option<Estimate> {
+    let pick = |v: &[f64], rows: &[usize]| rows.iter().map(|&i| v[i]).collect::<Vec<f64>>();
+    let inv_m: Vec<f64> = s.m.iter().map(|m| 1.0 / m).collect();
+    let ln_m: Vec<f64> = s.m.iter().map(|m| m.ln()).collect();
+    let ln_v: Vec<f64> = s.v.iter().map(|v| v.ln()).collect();
+    Some(Estimate {
+        theta: fit_line(&pick(&s.e, theta_rows), &pick(&l.theta_i, theta_rows))?,
+        zeta: fit_line(&pick(&inv_m, zeta_rows), &pick(&l.zeta_i, zeta_rows))?,
+        velocity: fit_line(&pick(&ln_m, zeta_rows), &pick(&ln_v, zeta_rows))?,
+    })
+}
+
+fn jackknife_error(xs: &[f64]) -> f64 {
+    let k = xs.len() as f64;
+    let mean = xs.iter().sum::<f64>() / k;
+    ((k - 1.0) / k * xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>()).sqrt()
+}
+
+fn jackknife_pointwise(samples: &[Local], get: impl Fn(&Local) -> &Vec<f64>) -> Vec<f64> {
+    let n = get(&samples[0]).len();
+    (0..n)
+        .map(|i| {
+            let xs: Vec<f64> = samples.iter().map(|s| get(s)[i]).collect();
+            jackknife_error(&xs)
+        })
+        .collect()
+}
+
+/// Averages the pointwise variances over one window (a few runs give noisy single values)
+/// and applies the floor.
+fn smoothed_sigma(u: &[f64], sigma: &[f64], half: f64) -> Vec<f64> {
+    (0..u.len())
+        .map(|k| {
+            if sigma[k].is_nan() {
+                return f64::NAN;
+            }
+            let (sum, n) = (0..u.len())
+                .filter(|&j| (u[j] - u[k]).abs() <= half && sigma[j].is_finite())
+                .fold((0.0, 0usize), |(s, n), j| (s + sigma[j] * sigma[j], n + 1));
+            (sum / n as f64).sqrt().max(SIGMA_FLOOR)
+        })
+        .collect()
+}
+
+fn points_per_window(u: &[f64], half: f64) -> usize {
+    let mid = u[u.len() / 2];
+    u.iter()
+        .filter(|&&v| (v - mid).abs() <= half + 1e-9)
+        .count()
+}
+
+/// The mass at t = 0 when the series has that sample, else the mass of one initial particle
+/// (the volume of a unit-diameter sphere: 1, π/4, π/6).
+fn initial_mass(ens: &Ensemble, t_col: usize, m_col: usize, dim: usize) -> f64 {
+    let (t0, m_first) = (ens.mean[t_col][0], ens.mean[m_col][0]);
+    if t0 == 0.0 && m_first > 0.0 && m_first.is_finite() {
+        m_first
+    } else {
+        [1.0, PI / 4.0, PI / 6.0][dim - 1]
+    }
+}
+
+struct RangeSpec<'a> {
+    name: &'static str,
+    flags: (&'static str, &'static str),
+    variable: &'static str,
+    select: RangeSelect,
+    candidate: &'a dyn Fn(usize) -> bool,
+    auto_rule: String,
+}
+
+#[allow(clippy::too_many_arguments)]
+fn select_range(
+    spec: &RangeSpec,
+    t: &[f64],
+    x: &[f64],
+    y: &[f64],
+    sigma: &[f64],
+    (min_points, window_points): (usize, usize),
+    notes: &mut Vec<String>,
+) -> Result<(Vec<usize>, FitRange), AnalysisError> {
+    let defined: Vec<usize> = (0..t.len())
+        .filter(|&i| y[i].is_finite() && x[i].is_finite())
+        .collect();
+    let (rows, selection) = match spec.select {
+        RangeSelect::Value(iv) | RangeSelect::Time(iv) => {
+            let by_time = matches!(spec.select, RangeSelect::Time(_));
+            let flag = if by_time { spec.flags.1 } else { spec.flags.0 };
+            let rows: Vec<usize> = defined
+                .iter()
+                .copied()
+                .filter(|&i| iv.contains(if by_time { t[i] } else { x[i] }))
+                .collect();
+            if rows.len() < 3 {
+                let (lo, hi) = span(&defined, if by_time { t } else { x });
+                return Err(AnalysisError::Input(format!(
+                    "{flag} {},{} selects {} samples with a defined {}_i, at least 3 are needed; \
+                     the data span {} = {lo:.4e}..{hi:.4e}",
+                    iv.lo,
+                    iv.hi,
+                    rows.len(),
+                    spec.name,
+                    if by_time { "t" } else { spec.variable },
+                )));
+            }
+            (rows, flag.to_string())
+        }
+        RangeSelect::Auto => {
+            let candidate: Vec<bool> = (0..t.len())
+                .map(|i| y[i].is_finite() && x[i].is_finite() && (spec.candidate)(i))
+                .collect();
+            let count = candidate.iter().filter(|&&c| c).count();
+            let Some((lo, hi, best)) =
+                longest_linear_range(x, y, sigma, &candidate, min_points, window_points)
+            else {
+                return Err(AnalysisError::Input(format!(
+                    "only {count} consecutive samples qualify for the automatic {} fit ({}, with a \
+                     complete window) but {min_points} are needed; choose the range with {} or {}, \
+                     or lower --min-particles or --window",
+                    spec.name, spec.auto_rule, spec.flags.0, spec.flags.1
+                )));
+            };
+            if best > CHI2_ACCEPT {
+                notes.push(format!(
+                    "no range of {min_points} samples of {}_i has χ²/dof ≤ {CHI2_ACCEPT} (best \
+                     {best:.2}); the automatic {} range accepts χ²/dof up to {:.2}",
+                    spec.name,
+                    spec.name,
+                    2.0 * best
+                ));
+            }
+            ((lo..=hi).collect(), "automatic".to_string())
+        }
+    };
+    let (min, max) = span(&rows, x);
+    let (t_min, t_max) = span(&rows, t);
+    let range = FitRange {
+        selection,
+        variable: spec.variable.into(),
+        min,
+        max,
+        t_min,
+        t_max,
+        points: rows.len(),
+        chi2_per_dof: line_quality(x, y, sigma, &rows, 0).0,
+    };
+    Ok((rows, range))
+}
+
+fn span(rows: &[usize], v: &[f64]) -> (f64, f64) {
+    rows.iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &i| {
+            (lo.min(v[i]), hi.max(v[i]))
+        })
+}
+
+/// χ²/dof of a straight line through the rows, in units of the pointwise errors, and the larger
+/// magnitude of the mean normalised residual over the first and over the last `ends` rows.
+fn line_quality(x: &[f64], y: &[f64], sigma: &[f64], rows: &[usize], ends: usize) -> (f64, f64) {
+    let xs: Vec<f64> = rows.iter().map(|&i| x[i]).collect();
+    let ys: Vec<f64> = rows.iter().map(|&i| y[i]).collect();
+    let Some(fit) = fit_line(&xs, &ys) else {
+        return (f64::NAN, f64::NAN);
+    };
+    let z: Vec<f64> = rows
+        .iter()
+        .map(|&i| (y[i] - fit.at(x[i])) / sigma[i])
+        .collect();
+    let chi2 = z.iter().map(|v| v * v).sum::<f64>() / (rows.len() as f64 - 2.0);
+    let ends = ends.min(rows.len());
+    if ends == 0 {
+        return (chi2, 0.0);
+    }
+    let mean = |v: &[f64]| (v.iter().sum::<f64>() / v.len() as f64).abs();
+    (chi2, mean(&z[..ends]).max(mean(&z[z.len() - ends..])))
+}
+
+/// The longest run of consecutive candidate samples on which a straight line passes the tests
+/// described in the module documentation, with the best χ²/dof of the shortest ranges.
+///
+/// Besides χ²/dof, neither end of the range may bend away: the mean normalised residual of the
+/// first and of the last window's worth of samples must stay within 2 (neighbouring θ_i share
+/// samples, so such a mean is about as noisy as one residual). Without this test a long range
+/// would absorb a few bent samples at its end into a small χ²/dof.
+fn longest_linear_range(
+    x: &[f64],
+    y: &[f64],
+    sigma: &[f64],
+    candidate: &[bool],
+    min_points: usize,
+    window_points: usize,
+) -> Option<(usize, usize, f64)> {
+    let mut ranges = Vec::new();
+    let mut best_short = f64::INFINITY;
+    let mut start = 0;
+    while start < candidate.len() {
+        if !candidate[start] {
+            start += 1;
+            continue;
+        }
+        let mut end = start;
+        while end + 1 < candidate.len() && candidate[end + 1] {
+            end += 1;
+        }
+        for i in start..=end {
+            for j in (i + min_points - 1)..=end {
+                let rows: Vec<usize> = (i..=j).collect();
+                let (chi, end_dev) = line_quality(x, y, sigma, &rows, window_points);
+                if j + 1 - i == min_points {
+                    best_short = best_short.min(chi);
+                }
+                ranges.push((i, j, chi, end_dev));
+            }
+        }
+        start = end + 1;
+    }
+    let threshold = CHI2_ACCEPT.max(2.0 * best_short);
+    let end_threshold = END_ACCEPT * (threshold / CHI2_ACCEPT).sqrt();
+    let best = ranges
+        .iter()
+        .filter(|r| r.2 <= threshold && r.3 <= end_threshold)
+        .max_by(|a, b| (a.1 - a.0).cmp(&(b.1 - b.0)).then(b.2.total_cmp(&a.2)))?;
+    Some((best.0, best.1, best_short))
+}
+
+fn rms(v: impl Iterator<Item = f64>) -> f64 {
+    let (s, n) = v.fold((0.0, 0usize), |(s, n), x| (s + x * x, n + 1));
+    (s / n as f64).sqrt()
+}
+
+fn energy_model(theta: f64, a: f64, a0: f64, t: f64) -> f64 {
+    (theta / a) / (1.0 + a0 * t.powf(theta))
+}
+
+fn energy_fit_from(s: &Series, rows: &[usize], theta: f64, a: f64, a0: f64) -> EnergyFit {
+    let res = |i: usize| (s.e[i] / energy_model(theta, a, a0, s.t[i])).ln();
+    let end = rows.iter().copied().max().unwrap_or(0);
+    EnergyFit {
+        theta,
+        a,
+        a0,
+        rms_log_residual: rms(rows.iter().map(|&i| res(i))),
+        rms_log_residual_to_fit_end: rms((0..=end).map(res)),
+    }
+}
+
+/// a0 of E = (θ/A)/(1 + a0 t^θ) with θ and A from the θ_i fit.
+fn fit_energy_fixed(s: &Series, rows: &[usize], theta: f64, a: f64) -> Option<EnergyFit> {
+    if !(theta > 0.0 && a > 0.0) {
+        return None;
+    }
+    // Start from the median of the a0 that each sample alone would give.
+    let mut guesses: Vec<f64> = rows
+        .iter()
+        .map(|&i| ((theta / a) / s.e[i] - 1.0) / s.t[i].powf(theta))
+        .filter(|g| *g > 0.0)
+        .collect();
+    guesses.sort_by(f64::total_cmp);
+    let guess = guesses.get(guesses.len() / 2).copied().unwrap_or(1.0);
+    let p = levenberg_marquardt(&[guess.ln()], |p| {
+        rows.iter()
+            .map(|&i| (s.e[i] / energy_model(theta, a, p[0].exp(), s.t[i])).ln())
+            .collect()
+    })?;
+    Some(energy_fit_from(s, rows, theta, a, p[0].exp()))
+}
+
+/// θ, A and a0 all free, started from the fixed fit.
+fn fit_energy_free(s: &Series, rows: &[usize], start: &EnergyFit) -> Option<EnergyFit> {
+    let p = levenberg_marquardt(
+        &[start.theta, (start.theta / start.a).ln(), start.a0.ln()],
+        |p| {
+            let (theta, a) = (p[0], p[0] / p[1].exp());
+            rows.iter()
+                .map(|&i| (s.e[i] / energy_model(theta, a, p[2].exp(), s.t[i])).ln())
+                .collect()
+        },
+    )?;
+    let (theta, a) = (p[0], p[0] / p[1].exp());
+    (theta > 0.0).then(|| energy_fit_from(s, rows, theta, a, p[2].exp()))
+}
+
+/// B0 of m = m0 + B0 t^ζ with m0 the initial mass and ζ from the ζ_i fit.
+fn fit_mass(s: &Series, rows: &[usize], m0: f64, zeta: f64) -> Option<MassFit> {
+    let model = |b0: f64, t: f64| m0 + b0 * t.powf(zeta);
+    let mut guesses: Vec<f64> = rows
+        .iter()
+        .map(|&i| (s.m[i] - m0) / s.t[i].powf(zeta))
+        .filter(|g| *g > 0.0)
+        .collect();
+    guesses.sort_by(f64::total_cmp);
+    let guess = *guesses.get(guesses.len() / 2)?;
+    let p = levenberg_marquardt(&[guess.ln()], |p| {
+        rows.iter()
+            .map(|&i| (s.m[i] / model(p[0].exp(), s.t[i])).ln())
+            .collect()
+    })?;
+    let b0 = p[0].exp();
+    let res = |i: usize| (s.m[i] / model(b0, s.t[i])).ln();
+    let end = rows.iter().copied().max().unwrap_or(0);
+    Some(MassFit {
+        m0,
+        zeta,
+        b0,
+        rms_log_residual: rms(rows.iter().map(|&i| res(i))),
+        rms_log_residual_to_fit_end: rms((0..=end).map(res)),
+    })
+}
+
+impl ExponentReport {
+    /// E(t) from the fit with θ and A fixed, for plots and the fits table.
+    pub fn energy_curve(&self, t: f64) -> Option<f64> {
+        self.energy_fit
+            .as_ref()
+            .map(|f| energy_model(f.theta, f.a, f.a0, t))
+    }
+
+    pub fn energy_curve_free(&self, t: f64) -> Option<f64> {
+        self.energy_fit_free
+            .as_ref()
+            .map(|f| energy_model(f.theta, f.a, f.a0, t))
+    }
+
+    pub fn mass_curve(&self, t: f64) -> Option<f64> {
+        self.mass_fit.as_ref().map(|f| f.m0 + f.b0 * t.powf(f.zeta))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn interval_parsing() {
+        assert_eq!(
+            "0.01, 0.5".parse::<Interval>(),
+            Ok(Interval { lo: 0.01, hi: 0.5 })
+        );
+        for bad in ["0.5", "0.5,0.1", "-1,2", "a,b", "1,2,3", "0,inf"] {
+            assert!(bad.parse::<Interval>().is_err(), "{bad}");
+        }
+    }
+
+    #[test]
+    fn longest_linear_range_stops_at_a_bend() {
+        // A straight line that bends upward after sample 60, as finite size does to θ_i.
+        let x: Vec<f64> = (0..100).map(|i| 1.0 - i as f64 / 100.0).collect();
+        let y: Vec<f64> = (0..100)
+            .map(|i| 1.0 - 0.5 * x[i] + if i > 60 { 0.01 * (i - 60) as f64 } else { 0.0 })
+            .collect();
+        let sigma = vec![SIGMA_FLOOR; 100];
+        let candidate = vec![true; 100];
+        let (lo, hi, best) = longest_linear_range(&x, &y, &sigma, &candidate, 12, 6).unwrap();
+        assert_eq!(lo, 0);
+        assert!((60..=62).contains(&hi), "{hi}");
+        assert!(best < 1e-9);
+    }
+}
