@@ -504,3 +504,47 @@ fn figures_are_drawn_with_embedded_text() {
         assert!(greys > 500, "{name}: no anti-aliased text");
     }
 }
+
+#[test]
+fn a_late_finite_size_bend_ends_the_automatic_range() {
+    // Finite size makes the late decay faster: E·exp(−(t/t_fs)²) adds 2(t/t_fs)² to θ_i.
+    // With the particle number held fixed only the linearity test can find the bend.
+    let dir = scratch("bend");
+    let mut syn = bam_2d(0.5);
+    syn.energy =
+        Box::new(|t| (1.08 / 1.2) / (1.0 + 0.5 * t.powf(1.08)) * (-(t / 1e3).powi(2)).exp());
+    syn.particles = Box::new(|_| 1e5);
+    let dirs = write_runs(&dir, &syn, 6, 5);
+    let r = analyze(&Ensemble::load(&dirs).unwrap(), &AnalysisOptions::default())
+        .unwrap()
+        .report;
+    // Where the bend has raised θ_i by 0.02 (t = 100) the range must have ended. What is
+    // left of the bend inside the range is a systematic error, which the range systematic
+    // (not the statistical error) has to cover.
+    assert!(r.theta_range.t_max < 100.0, "{:?}", r.theta_range);
+    assert!(r.theta_range.points >= 24, "{:?}", r.theta_range);
+    assert!(
+        (r.theta - 1.08).abs() < 4.0 * r.theta_err + 2.0 * r.theta_sys,
+        "θ = {} ± {} ± {}",
+        r.theta,
+        r.theta_err,
+        r.theta_sys
+    );
+}
+
+#[test]
+fn runs_of_unequal_length_are_cut_to_the_shared_samples() {
+    let dir = scratch("unequal");
+    let dirs = write_runs(&dir, &bam_2d(0.5), 2, 9);
+    let path = dirs[1].join("timeseries.csv");
+    let text = fs::read_to_string(&path).unwrap();
+    let kept: Vec<&str> = text.lines().take(150).collect();
+    fs::write(&path, kept.join("\n") + "\n").unwrap();
+    let ens = Ensemble::load(&dirs).unwrap();
+    assert_eq!(ens.num_samples(), 149);
+    assert!(
+        ens.notes[0].contains("between 149 and 182 samples"),
+        "{:?}",
+        ens.notes
+    );
+}

@@ -26,16 +26,17 @@ pub struct AnalyzeArgs {
     /// Width of the sliding window for the instantaneous exponents, as a factor in t (> 1).
     #[arg(long, default_value_t = DEFAULT_WINDOW, value_name = "FACTOR")]
     pub window: f64,
-    /// Fit θ_i = θ − A·E over this energy range instead of the automatic one.
+    /// Fit θ_i = θ − A·E over exactly the samples with E in this range (instead of the
+    /// automatic range; --min-particles does not apply).
     #[arg(long, value_name = "EMIN,EMAX", conflicts_with = "theta_time")]
     pub theta_range: Option<Interval>,
-    /// Fit θ_i over this time range instead of the automatic one.
+    /// Fit θ_i over exactly the samples with t in this range.
     #[arg(long, value_name = "TMIN,TMAX")]
     pub theta_time: Option<Interval>,
-    /// Fit ζ_i = ζ − C/m over this range of 1/m instead of the automatic one.
+    /// Fit ζ_i = ζ − C/m (and v_rms ∝ m^−z) over exactly the samples with 1/m in this range.
     #[arg(long, value_name = "INVM_MIN,INVM_MAX", conflicts_with = "zeta_time")]
     pub zeta_range: Option<Interval>,
-    /// Fit ζ_i (and z) over this time range instead of the automatic one.
+    /// Fit ζ_i (and z) over exactly the samples with t in this range.
     #[arg(long, value_name = "TMIN,TMAX")]
     pub zeta_time: Option<Interval>,
     /// Automatic fit ranges end where fewer particles (clusters) than this remain on average.
@@ -122,16 +123,18 @@ fn print_summary(r: &ExponentReport, out: &Path) {
             .map_or(String::new(), |m| format!(", {m}"))
     );
     println!(
-        "theta = {:.4} ± {:.4}   (A = {:.4}; {})",
+        "theta = {:.4} ± {:.4} (stat) ± {:.4} (range)   (A = {:.4}; {})",
         r.theta,
         r.theta_err,
+        r.theta_sys,
         r.a,
         range(&r.theta_range)
     );
     println!(
-        "zeta  = {:.4} ± {:.4}   ({})",
+        "zeta  = {:.4} ± {:.4} (stat) ± {:.4} (range)   ({})",
         r.zeta,
         r.zeta_err,
+        r.zeta_sys,
         range(&r.zeta_range)
     );
     println!(

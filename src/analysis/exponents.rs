@@ -23,7 +23,10 @@
 //! fluctuations, including the strong correlations between neighbouring θ_i that share window
 //! samples, which the least-squares standard error ignores. With one run only the
 //! least-squares errors are available; they underestimate the uncertainty and the report says
-//! so.
+//! so. The choice of range is a separate, systematic uncertainty: `theta_sys` and `zeta_sys` are
+//! the largest shifts of the intercept when one window's worth of samples is dropped from
+//! either end of the range. They contain some statistical noise of the dropped samples too, so
+//! they are upper estimates; quote them separately from the statistical errors.
 use std::f64::consts::PI;
 use std::str::FromStr;
 
@@ -41,7 +44,7 @@ const THETA_MAX_ENERGY: f64 = 0.5;
 const ZETA_MIN_MASS_FACTOR: f64 = 2.0;
 /// Pointwise errors of θ_i and ζ_i are floored here, so that nearly noiseless data are not cut
 /// by the window's own O(h²) bias.
-const SIGMA_FLOOR: f64 = 2e-3;
+const SIGMA_FLOOR: f64 = 5e-4;
 const CHI2_ACCEPT: f64 = 2.0;
 /// Largest mean normalised residual allowed over a window's worth of samples at a range end.
 const END_ACCEPT: f64 = 2.0;
@@ -167,12 +170,17 @@ pub struct ExponentReport {
     pub error_method: String,
     pub theta: f64,
     pub theta_err: f64,
+    /// Range systematic: the largest change of θ when a window's worth of samples is dropped
+    /// from either end of the fit range. Not included in `theta_err`.
+    pub theta_sys: f64,
     #[serde(rename = "A")]
     pub a: f64,
     #[serde(rename = "A_err")]
     pub a_err: f64,
     pub zeta: f64,
     pub zeta_err: f64,
+    /// Range systematic of ζ, as for θ.
+    pub zeta_sys: f64,
     /// Slope C of ζ_i = ζ − C/m.
     pub zeta_slope: f64,
     pub zeta_slope_err: f64,
@@ -441,6 +449,7 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
     let (zeta_rows, zeta_range) = zeta_sel;
 
     let estimate_of = |s: &Series, l: &Local| estimate(s, l, &theta_rows, &zeta_rows);
+    let estimate_of_rows = |t: &[usize], z: &[usize]| estimate(&s_full, &local, t, z);
     let est = estimate_of(&s_full, &local).ok_or_else(|| {
         AnalysisError::Input("the fit samples have no spread in E, 1/m or m to fit a line".into())
     })?;
@@ -525,10 +534,16 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
         error_method,
         theta,
         theta_err: errors[0],
+        theta_sys: range_systematic(&theta_rows, window_points, |rows| {
+            estimate_of_rows(rows, &zeta_rows).map(|e| e.theta.intercept)
+        }),
         a,
         a_err: errors[1],
         zeta,
         zeta_err: errors[2],
+        zeta_sys: range_systematic(&zeta_rows, window_points, |rows| {
+            estimate_of_rows(&theta_rows, rows).map(|e| e.zeta.intercept)
+        }),
         zeta_slope: values[3],
         zeta_slope_err: errors[3],
         z: values[4],
@@ -591,6 +606,25 @@ fn local_exponents(s: &Series, half: f64) -> Local {
         theta_fit_err: map(&fe, |f| f.slope_err),
         zeta_fit_err: map(&fm, |f| f.slope_err),
     }
+}
+
+/// How much an intercept moves when the first or the last `window` rows are left out.
+fn range_systematic(
+    rows: &[usize],
+    window: usize,
+    intercept: impl Fn(&[usize]) -> Option<f64>,
+) -> f64 {
+    let Some(full) = intercept(rows) else {
+        return f64::NAN;
+    };
+    if rows.len() < window + 3 {
+        return f64::NAN;
+    }
+    [&rows[window..], &rows[..rows.len() - window]]
+        .iter()
+        .filter_map(|r| intercept(r))
+        .map(|v| (v - full).abs())
+        .fold(0.0, f64::max)
 }
 
 fn estimate(s: &Series, l: &Local, theta_rows: &[usize], zeta_rows: &[usize]) -> Option<Estimate> {

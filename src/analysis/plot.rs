@@ -301,6 +301,7 @@ fn instantaneous_figure(
     err: &[f64],
     rows: &[usize],
     intercept: (f64, f64),
+    range_sys: f64,
     slope: f64,
     x_max: f64,
 ) -> Figure {
@@ -334,11 +335,22 @@ fn instantaneous_figure(
             })
             .collect::<Vec<_>>()
     };
-    let y_range = lin_bounds(shown.iter().map(|&i| y[i]).chain([
+    // The y range follows the fit samples, the asymptote and the CPY value; samples far
+    // outside (finite-size scatter at late times) would squash the interesting part and are
+    // left off the plot.
+    let core = lin_bounds(rows.iter().map(|&i| y[i]).chain([
         intercept.0 - intercept.1,
         intercept.0 + intercept.1,
         r.cpy,
     ]));
+    let reach = core.1 - core.0;
+    let y_range = lin_bounds(
+        shown
+            .iter()
+            .map(|&i| y[i])
+            .filter(|v| *v > core.0 - reach && *v < core.1 + reach)
+            .chain([core.0, core.1]),
+    );
     let layers = vec![
         Layer::Points {
             points: other,
@@ -377,8 +389,13 @@ fn instantaneous_figure(
             filled: true,
             size: 7,
             label: Some(format!(
-                "asymptote {name} = {} ({var} → 0)",
-                pm(intercept.0, intercept.1)
+                "asymptote {name} = {}{} ({var} → 0)",
+                pm(intercept.0, intercept.1),
+                if range_sys.is_finite() {
+                    format!(" ± {range_sys:.1e} (range)")
+                } else {
+                    String::new()
+                }
             )),
         },
         Layer::Line {
@@ -419,6 +436,7 @@ fn theta_figure(a: &Analysis) -> Figure {
         &c.theta_i_err,
         &c.theta_rows,
         (r.theta, r.theta_err),
+        r.theta_sys,
         -r.a,
         x_max,
     );
@@ -439,6 +457,7 @@ fn zeta_figure(a: &Analysis) -> Figure {
         &c.zeta_i_err,
         &c.zeta_rows,
         (r.zeta, r.zeta_err),
+        r.zeta_sys,
         -r.zeta_slope,
         1.0 / r.m0,
     );
