@@ -327,6 +327,14 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
     let dimf = dim as f64;
     let k = ens.num_runs();
     let half = 0.5 * opts.window.ln();
+    let mut notes = ens.notes.clone();
+    if let (Some(given), Some(found)) = (opts.dim, ens.dim)
+        && given != found
+    {
+        notes.push(format!(
+            "--dim {given} overrides config.dim = {found} of the runs' summary.json"
+        ));
+    }
 
     let col = |name: &str| {
         ens.column_index(name)
@@ -402,7 +410,6 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
     let window_points = points_per_window(&u, half);
     let min_points = MIN_RANGE_POINTS.max(MIN_RANGE_WINDOWS * window_points);
     let inv_m: Vec<f64> = s_full.m.iter().map(|m| 1.0 / m).collect();
-    let mut notes = ens.notes.clone();
 
     let theta_sel = select_range(
         &RangeSpec {
