@@ -506,12 +506,12 @@ impl<const D: usize> Simulation<D> {
         let b = &self.bodies[i];
         let coord = &self.grid.coord[i];
         let (mut best, mut code) = (f64::INFINITY, 0u8);
-        for k in 0..D {
+        for (k, &c) in coord.iter().enumerate() {
             let v = b.vel[k];
             if v == 0.0 {
                 continue;
             }
-            let (lower, upper) = self.grid.walls(coord[k]);
+            let (lower, upper) = self.grid.walls(c);
             let wall = if v > 0.0 { upper } else { lower };
             let dt = (wall - b.pos[k]) / v;
             if dt < best {
