@@ -4,7 +4,10 @@ use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 
 fn clump(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_clump")).args(args).output().expect("clump runs")
+    Command::new(env!("CARGO_BIN_EXE_clump"))
+        .args(args)
+        .output()
+        .expect("clump runs")
 }
 
 fn scratch(name: &str) -> PathBuf {
@@ -14,47 +17,91 @@ fn scratch(name: &str) -> PathBuf {
 }
 
 fn run_into(out: &Path, extra: &[&str]) -> Output {
-    let mut args = vec!["run", "--t-end", "20", "--out", out.to_str().unwrap(), "--quiet"];
+    let mut args = vec![
+        "run",
+        "--t-end",
+        "20",
+        "--out",
+        out.to_str().unwrap(),
+        "--quiet",
+    ];
     args.extend_from_slice(extra);
     clump(&args)
 }
 
-const GGM_2D: &[&str] = &["--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "2000", "--e", "0.8"];
+const GGM_2D: &[&str] = &[
+    "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "2000", "--e", "0.8",
+];
 
 #[test]
 fn a_run_writes_the_documented_files() {
     let out = scratch("files");
     let result = run_into(&out, GGM_2D);
-    assert!(result.status.success(), "{}", String::from_utf8_lossy(&result.stderr));
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
     let csv = std::fs::read_to_string(out.join("timeseries.csv")).unwrap();
     let mut lines = csv.lines();
     assert_eq!(
         lines.next().unwrap(),
         "t,collisions,n_particles,kinetic_energy,energy_ratio,temperature,v_rms,mean_mass,virial"
     );
-    let rows: Vec<Vec<f64>> =
-        lines.map(|l| l.split(',').map(|x| x.parse().unwrap()).collect()).collect();
+    let rows: Vec<Vec<f64>> = lines
+        .map(|l| l.split(',').map(|x| x.parse().unwrap()).collect())
+        .collect();
     // t = 0, 30 per decade from 0.01 to 20, and t_end.
-    assert_eq!(rows.len(), 1 + (30.0 * (20f64 / 0.01).log10()).ceil() as usize + 1);
+    assert_eq!(
+        rows.len(),
+        1 + (30.0 * (20f64 / 0.01).log10()).ceil() as usize + 1
+    );
     assert_eq!(rows[0][0], 0.0);
     assert_eq!(rows[0][4], 1.0);
     assert!((rows[0][5] - 1.0).abs() < 1e-12, "kT = 1 at t = 0");
     assert_eq!(rows.last().unwrap()[0], 20.0);
-    assert!(rows.windows(2).all(|w| w[1][1] >= w[0][1] && w[1][4] <= w[0][4]));
+    assert!(
+        rows.windows(2)
+            .all(|w| w[1][1] >= w[0][1] && w[1][4] <= w[0][4])
+    );
     let summary: serde_json::Value =
         serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    for key in ["config", "version", "seed", "collisions", "events", "wall_seconds", "collisions_per_second", "final_time", "final_particles"] {
+    for key in [
+        "config",
+        "version",
+        "seed",
+        "collisions",
+        "events",
+        "wall_seconds",
+        "collisions_per_second",
+        "final_time",
+        "final_particles",
+    ] {
         assert!(summary.get(key).is_some(), "summary.json lacks {key}");
     }
     assert_eq!(summary["config"]["dim"], 2);
     assert_eq!(summary["final_time"], 20.0);
-    assert_eq!(summary["collisions"].as_f64().unwrap(), rows.last().unwrap()[1]);
+    assert_eq!(
+        summary["collisions"].as_f64().unwrap(),
+        rows.last().unwrap()[1]
+    );
 }
 
 #[test]
 fn the_same_seed_gives_the_same_bytes() {
-    for (name, model) in [("ggm", GGM_2D), ("bam", &["--model", "bam", "--dim", "3", "--phi", "0.2", "--n", "3000"][..])] {
-        let (a, b) = (scratch(&format!("det-a-{name}")), scratch(&format!("det-b-{name}")));
+    for (name, model) in [
+        ("ggm", GGM_2D),
+        (
+            "bam",
+            &[
+                "--model", "bam", "--dim", "3", "--phi", "0.2", "--n", "3000",
+            ][..],
+        ),
+    ] {
+        let (a, b) = (
+            scratch(&format!("det-a-{name}")),
+            scratch(&format!("det-b-{name}")),
+        );
         assert!(run_into(&a, model).status.success());
         assert!(run_into(&b, model).status.success());
         let read = |d: &Path| std::fs::read(d.join("timeseries.csv")).unwrap();
@@ -73,56 +120,119 @@ fn bad_input_is_refused_with_a_clear_message() {
     let out = scratch("bad");
     let o = out.to_str().unwrap();
     let base = |extra: &[&'static str]| -> Vec<String> {
-        let mut v: Vec<String> = ["run", "--t-end", "1", "--out", o].iter().map(|s| s.to_string()).collect();
+        let mut v: Vec<String> = ["run", "--t-end", "1", "--out", o]
+            .iter()
+            .map(|s| s.to_string())
+            .collect();
         v.extend(extra.iter().map(|s| s.to_string()));
         v
     };
     let ggm = |phi: &'static str, e: &'static str| {
-        base(&["--model", "ggm", "--dim", "2", "--phi", phi, "--n", "100", "--e", e])
+        base(&[
+            "--model", "ggm", "--dim", "2", "--phi", phi, "--n", "100", "--e", e,
+        ])
     };
     let cases: Vec<(Vec<String>, &str)> = vec![
         (ggm("0", "0.8"), "--phi"),
         (ggm("-0.1", "0.8"), "--phi"),
         (ggm("1.2", "0.8"), "--phi"),
         (ggm("NaN", "0.8"), "--phi"),
-        (base(&["--model", "ggm", "--dim", "3", "--phi", "0.6", "--n", "100"]), "--phi"),
+        (
+            base(&["--model", "ggm", "--dim", "3", "--phi", "0.6", "--n", "100"]),
+            "--phi",
+        ),
         (ggm("0.3", "0"), "--e"),
         (ggm("0.3", "1.5"), "--e"),
-        (base(&["--model", "ggm", "--dim", "4", "--phi", "0.3", "--n", "100"]), "--dim"),
-        (base(&["--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "1"]), "--n"),
-        (base(&["--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "10", "--box", "10"]), "--box"),
-        (base(&["--model", "ggm", "--dim", "2", "--phi", "0.3"]), "--n"),
-        (base(&["--model", "ggm", "--dim", "2", "--phi", "0.3", "--box", "1"]), "--box"),
-        (base(&["--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "1000000000000"]), "memory"),
-        (base(&["--model", "gas", "--dim", "2", "--phi", "0.3", "--n", "100"]), "--model"),
-        (base(&["--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "100", "--tc", "-1"]), "--tc"),
         (
-            vec!["run", "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "100", "--t-end", "0", "--out", o]
-                .into_iter()
-                .map(String::from)
-                .collect(),
+            base(&["--model", "ggm", "--dim", "4", "--phi", "0.3", "--n", "100"]),
+            "--dim",
+        ),
+        (
+            base(&["--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "1"]),
+            "--n",
+        ),
+        (
+            base(&[
+                "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "10", "--box", "10",
+            ]),
+            "--box",
+        ),
+        (
+            base(&["--model", "ggm", "--dim", "2", "--phi", "0.3"]),
+            "--n",
+        ),
+        (
+            base(&["--model", "ggm", "--dim", "2", "--phi", "0.3", "--box", "1"]),
+            "--box",
+        ),
+        (
+            base(&[
+                "--model",
+                "ggm",
+                "--dim",
+                "2",
+                "--phi",
+                "0.3",
+                "--n",
+                "1000000000000",
+            ]),
+            "memory",
+        ),
+        (
+            base(&["--model", "gas", "--dim", "2", "--phi", "0.3", "--n", "100"]),
+            "--model",
+        ),
+        (
+            base(&[
+                "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "100", "--tc", "-1",
+            ]),
+            "--tc",
+        ),
+        (
+            vec![
+                "run", "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "100", "--t-end",
+                "0", "--out", o,
+            ]
+            .into_iter()
+            .map(String::from)
+            .collect(),
             "--t-end",
         ),
         (
-            vec!["run", "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "100", "--t-end", "inf", "--out", o]
-                .into_iter()
-                .map(String::from)
-                .collect(),
+            vec![
+                "run", "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "100", "--t-end",
+                "inf", "--out", o,
+            ]
+            .into_iter()
+            .map(String::from)
+            .collect(),
             "--t-end",
         ),
         (
             base(&["--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "100"])
                 .into_iter()
-                .map(|a| if a == o { "/proc/clump-cannot-write-here".to_string() } else { a })
+                .map(|a| {
+                    if a == o {
+                        "/proc/clump-cannot-write-here".to_string()
+                    } else {
+                        a
+                    }
+                })
                 .collect(),
             "--out",
         ),
     ];
     for (args, flag) in cases {
-        let result = Command::new(env!("CARGO_BIN_EXE_clump")).args(&args).output().unwrap();
+        let result = Command::new(env!("CARGO_BIN_EXE_clump"))
+            .args(&args)
+            .output()
+            .unwrap();
         let stderr = String::from_utf8_lossy(&result.stderr);
         assert_eq!(result.status.code(), Some(2), "{args:?}: {stderr}");
-        assert!(stderr.contains(flag), "{args:?}: message does not name {flag}: {stderr}");
+        assert!(
+            stderr.contains(flag),
+            "{args:?}: message does not name {flag}: {stderr}"
+        );
         assert!(!stderr.contains("panicked"), "{args:?}: {stderr}");
     }
 }

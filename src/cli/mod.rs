@@ -126,7 +126,10 @@ fn check_memory(n: usize) -> anyhow::Result<()> {
         )));
     }
     if n >= u32::MAX as usize {
-        return Err(usage(format!("--n {n} is too many; at most {} particles", u32::MAX - 1)));
+        return Err(usage(format!(
+            "--n {n} is too many; at most {} particles",
+            u32::MAX - 1
+        )));
     }
     Ok(())
 }
