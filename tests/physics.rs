@@ -275,7 +275,7 @@ fn pairs_collide_across_the_periodic_boundary() {
         let box_len = 10.0;
         let mut a = [5.0; D];
         let mut b = [5.0; D];
-        a[0] = 0.4; // gap across the boundary: 0.4 + 0.4 − 1 = −0.2… so place them 1.6 apart
+        a[0] = 0.4;
         b[0] = box_len - 1.2;
         let particles = vec![
             clump::sim::Particle {
@@ -309,8 +309,11 @@ fn pairs_collide_across_the_periodic_boundary() {
         assert_eq!(sim.counters().collisions, 0);
         sim.advance_to(0.3001).unwrap();
         assert_eq!(sim.counters().collisions, 1, "{D}D");
-        let ps = sim.particles();
-        assert!((ps[0].vel[0] - 1.0).abs() < 1e-12 && (ps[1].vel[0] + 1.0).abs() < 1e-12);
+        // They bounced back: the one just right of the edge now moves right.
+        for p in sim.particles() {
+            let expected = if p.pos[0] < 0.5 * box_len { 1.0 } else { -1.0 };
+            assert!((p.vel[0] - expected).abs() < 1e-12, "{D}D: {p:?}");
+        }
     }
     check::<1>();
     check::<2>();

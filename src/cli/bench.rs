@@ -80,7 +80,7 @@ const SYSTEMS: [System; 7] = [
         t_end: None,
     },
     System {
-        name: "3d-elastic-phi0.3-1M",
+        name: "3d-1M-elastic-phi0.3",
         model: Model::Ggm,
         dim: 3,
         phi: 0.3,

@@ -160,7 +160,7 @@ pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Resu
     } else {
         ProgressBar::hidden()
     };
-    let initial_energy = sim.measure().kinetic_energy;
+    let mut initial_energy = None;
     let mut stopped_early = None;
     for &t in &schedule {
         match sim.advance_to(t) {
@@ -174,7 +174,9 @@ pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Resu
                 return Err(e.into());
             }
         }
-        let row = observe::measure(&sim, plan.sim.model, &plan.clusters, initial_energy);
+        // Taken from the first row itself, so that its energy ratio is exactly 1.
+        let e0 = *initial_energy.get_or_insert_with(|| sim.measure().kinetic_energy);
+        let row = observe::measure(&sim, plan.sim.model, &plan.clusters, e0);
         writer.write(&row)?;
         progress.set_message(format!("t = {t:.3e}, {} collisions", row.collisions));
         progress.inc(1);

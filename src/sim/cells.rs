@@ -127,32 +127,49 @@ impl<const D: usize> Grid<D> {
 
     /// Every cell within one step of `centre` along each axis except `fixed`, which stays put.
     fn collect_block(&self, centre: &[u32; D], fixed: Option<usize>, set: &mut CellSet) {
-        let choices = |k: usize| -> [u32; 3] {
-            [
-                self.step(centre[k], false),
-                centre[k],
-                self.step(centre[k], true),
-            ]
-        };
-        let mut count = 1;
+        // Per axis, the (at most three) index contributions coordinate × stride.
+        let mut parts = [[0u32; 3]; D];
+        let mut counts = [3usize; D];
+        let mut stride = 1u32;
         for k in 0..D {
-            if Some(k) != fixed {
-                count *= 3;
+            let c = centre[k];
+            if Some(k) == fixed {
+                parts[k][0] = c * stride;
+                counts[k] = 1;
+            } else {
+                parts[k] = [
+                    self.step(c, false) * stride,
+                    c * stride,
+                    self.step(c, true) * stride,
+                ];
             }
+            stride *= self.cells_per_side as u32;
         }
-        for combo in 0..count {
-            let mut rest = combo;
-            let mut c = *centre;
-            for (k, ck) in c.iter_mut().enumerate() {
-                if Some(k) == fixed {
-                    continue;
-                }
-                *ck = choices(k)[rest % 3];
-                rest /= 3;
-            }
-            set.0[set.1] = self.index(&c) as u32;
+        let mut digit = [0usize; D];
+        loop {
+            set.0[set.1] = (0..D).map(|k| parts[k][digit[k]]).sum();
             set.1 += 1;
+            let mut k = 0;
+            loop {
+                if k == D {
+                    return;
+                }
+                digit[k] += 1;
+                if digit[k] < counts[k] {
+                    break;
+                }
+                digit[k] = 0;
+                k += 1;
+            }
         }
+    }
+
+    /// Empties every cell and makes room for `capacity` particles, keeping the cell layout.
+    pub fn clear(&mut self, capacity: usize) {
+        self.head.fill(NONE);
+        self.next = vec![NONE; capacity];
+        self.prev = vec![NONE; capacity];
+        self.coord = vec![[0; D]; capacity];
     }
 
     pub fn bytes(&self) -> usize {

@@ -18,7 +18,8 @@ use super::vector::{Vector, add_scaled, dot, minimum_image, norm2, sub};
 use crate::snapshot::Snapshot;
 
 /// Position, velocity, own clock and size: everything the pair prediction reads of a
-/// neighbour, together (64 bytes, one cache line, in 3D).
+/// neighbour, together in one cache line (exactly filled in 3D), so that reading a neighbour
+/// costs one memory access.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C)]
 struct Body<const D: usize> {
@@ -48,6 +49,20 @@ const NO_PREDICTION: Prediction = Prediction {
     count: 0,
     crossing: 0,
 };
+
+/// Asks for the cache line holding `value` without waiting for it.
+#[inline(always)]
+fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is only a hint; it never faults, whatever the address.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            (value as *const T).cast(),
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
+}
 
 /// A particle as given to or read from the engine.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -97,6 +112,9 @@ const STALL_EVENTS: u64 = 10_000_000;
 /// Target mean occupancy of a cell: larger cells mean fewer crossings but more pairs per scan.
 const CELL_OCCUPANCY: f64 = 1.0;
 
+/// Events per particle between two re-sortings of the particles by cell.
+const REORDER_EVENTS_PER_PARTICLE: u64 = 2;
+
 /// Two spheres closer than their contact distance by more than this fraction overlap (after a
 /// merge); below it the difference is round-off.
 const OVERLAP_TOLERANCE: f64 = 1e-12;
@@ -121,6 +139,7 @@ pub struct Simulation<const D: usize> {
     energy_lost: f64,
     stall_time: f64,
     stall_events: u64,
+    next_reorder: u64,
 }
 
 impl<const D: usize> Simulation<D> {
@@ -237,6 +256,7 @@ impl<const D: usize> Simulation<D> {
             energy_lost: 0.0,
             stall_time: f64::NAN,
             stall_events: 0,
+            next_reorder: 0,
         };
         sim.check_size()?;
         sim.regrid(0);
@@ -378,6 +398,7 @@ impl<const D: usize> Simulation<D> {
     /// Runs every event up to and including time `t`, then sets the clock to `t`.
     pub fn advance_to(&mut self, t: f64) -> Result<(), SimError> {
         loop {
+            self.maintain();
             let (next, i) = self.queue.peek();
             if next > t || next == f64::INFINITY {
                 break;
@@ -392,6 +413,7 @@ impl<const D: usize> Simulation<D> {
     pub fn advance_collisions(&mut self, count: u64) -> Result<(), SimError> {
         let target = self.counters.collisions + count;
         while self.counters.collisions < target {
+            self.maintain();
             let (next, i) = self.queue.peek();
             if next == f64::INFINITY {
                 break;
@@ -399,6 +421,64 @@ impl<const D: usize> Simulation<D> {
             self.step(next, i)?;
         }
         Ok(())
+    }
+
+    /// Work between events that keeps the engine fast: re-sorting the particles by cell.
+    #[inline(always)]
+    fn maintain(&mut self) {
+        if self.counters.events >= self.next_reorder {
+            self.reorder();
+        }
+    }
+
+    /// Renumbers the live particles in cell order, so that the neighbours a prediction reads lie
+    /// close together in memory; particles drift out of that order as they move. Predictions
+    /// stay valid: partners are renumbered with them.
+    fn reorder(&mut self) {
+        let mut order = Vec::with_capacity(self.n_alive);
+        for &first in &self.grid.head {
+            let mut k = first;
+            while k != NONE {
+                order.push(k as usize);
+                k = self.grid.next[k as usize];
+            }
+        }
+        let mut new_index = vec![NONE; self.bodies.len()];
+        for (new, &old) in order.iter().enumerate() {
+            new_index[old] = new as u32;
+        }
+        let coords: Vec<[u32; D]> = order.iter().map(|&old| self.grid.coord[old]).collect();
+        self.bodies = order.iter().map(|&old| self.bodies[old]).collect();
+        self.mass = order.iter().map(|&old| self.mass[old]).collect();
+        self.last_collision = order.iter().map(|&old| self.last_collision[old]).collect();
+        self.predictions = order
+            .iter()
+            .enumerate()
+            .map(|(new, &old)| {
+                let mut p = self.predictions[old];
+                match new_index[p.partner as usize] {
+                    // A partner merged away: the prediction is stale; make it fail the check.
+                    NONE => {
+                        p.partner = new as u32;
+                        p.partner_count = u32::MAX;
+                    }
+                    partner => p.partner = partner,
+                }
+                p
+            })
+            .collect();
+        self.alive = vec![true; order.len()];
+        self.grid.clear(order.len());
+        for (new, coord) in coords.into_iter().enumerate().rev() {
+            self.grid.insert(new, coord);
+        }
+        let times: Vec<f64> = self
+            .predictions
+            .iter()
+            .map(|p| p.collision_time.min(p.crossing_time))
+            .collect();
+        self.queue = EventQueue::new(&times);
+        self.next_reorder = self.counters.events + REORDER_EVENTS_PER_PARTICLE * order.len() as u64;
     }
 
     fn step(&mut self, t: f64, i: usize) -> Result<(), SimError> {
@@ -477,20 +557,43 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// The earliest collision of `i` with anyone in `cells`, if earlier than its current one.
+    ///
+    /// The neighbours' bodies are mostly cache misses, so the scan first collects the candidates
+    /// and asks for all their cache lines at once, then computes: the misses overlap instead of
+    /// queueing one behind the other.
     fn scan_cells(&mut self, i: usize, cells: &[u32]) {
+        const CHUNK: usize = 64;
         let (mut best, mut partner) = {
             let p = &self.predictions[i];
             (p.collision_time, p.partner)
         };
-        self.for_each_in_cells(cells, |k| {
-            if k != i {
-                let t = self.pair_time(i, k);
+        let mut candidates = [0u32; CHUNK];
+        let mut count = 0;
+        let mut evaluate = |sim: &Self, candidates: &[u32]| {
+            for &k in candidates {
+                let t = sim.pair_time(i, k as usize);
                 if t < best {
                     best = t;
-                    partner = k as u32;
+                    partner = k;
                 }
             }
-        });
+        };
+        for &c in cells {
+            let mut k = self.grid.head[c as usize];
+            while k != NONE {
+                if k as usize != i {
+                    prefetch(&self.bodies[k as usize]);
+                    candidates[count] = k;
+                    count += 1;
+                    if count == CHUNK {
+                        evaluate(self, &candidates);
+                        count = 0;
+                    }
+                }
+                k = self.grid.next[k as usize];
+            }
+        }
+        evaluate(self, &candidates[..count]);
         let partner_count = self.predictions[partner as usize].count;
         let p = &mut self.predictions[i];
         if partner != p.partner || best != p.collision_time {
