@@ -1,6 +1,9 @@
-//! The event queue: one entry per particle (its earliest predicted event), in an indexed binary
+//! The event queue: one entry per particle (its earliest predicted event), in an indexed 4-ary
 //! heap so that a particle's entry can be moved in place when its prediction changes. Keys sit
-//! beside the indices so that sifting reads one array.
+//! beside the indices so that sifting reads one array, and the four children of a node share a
+//! cache line: half the depth of a binary heap for the same number of memory accesses per level.
+
+const ARITY: usize = 4;
 
 #[derive(Clone, Debug, Default)]
 pub struct EventQueue {
@@ -19,7 +22,7 @@ impl EventQueue {
                 .collect(),
             slot: (0..times.len() as u32).collect(),
         };
-        for k in (0..queue.heap.len() / 2).rev() {
+        for k in (0..queue.heap.len().div_ceil(ARITY)).rev() {
             queue.sift_down(k);
         }
         queue
@@ -60,7 +63,7 @@ impl EventQueue {
     fn sift_up(&mut self, mut k: usize) {
         let entry = self.heap[k];
         while k > 0 {
-            let parent = (k - 1) / 2;
+            let parent = (k - 1) / ARITY;
             if self.heap[parent].0 <= entry.0 {
                 break;
             }
@@ -76,16 +79,16 @@ impl EventQueue {
         let n = self.heap.len();
         let entry = self.heap[k];
         loop {
-            let left = 2 * k + 1;
-            if left >= n {
+            let first = ARITY * k + 1;
+            if first >= n {
                 break;
             }
-            let right = left + 1;
-            let child = if right < n && self.heap[right].0 < self.heap[left].0 {
-                right
-            } else {
-                left
-            };
+            let mut child = first;
+            for c in first + 1..(first + ARITY).min(n) {
+                if self.heap[c].0 < self.heap[child].0 {
+                    child = c;
+                }
+            }
             if self.heap[child].0 >= entry.0 {
                 break;
             }
