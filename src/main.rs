@@ -1,6 +1,7 @@
 use std::process::ExitCode;
 
 use clap::Parser;
+use clump::cli::run::Interrupted;
 use clump::cli::{Cli, Command, UsageError, bench, run};
 
 fn main() -> ExitCode {
@@ -16,6 +17,10 @@ fn main() -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(error) => {
+            if error.downcast_ref::<Interrupted>().is_some() {
+                eprintln!("{error}");
+                return ExitCode::from(130);
+            }
             eprintln!("error: {error}");
             if error.downcast_ref::<UsageError>().is_some() {
                 ExitCode::from(2)

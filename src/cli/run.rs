@@ -2,14 +2,15 @@
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use std::time::Instant;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
 
 use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 
 use super::{ClusterArgs, ModelArgs, usage};
-use crate::io::{TimeseriesWriter, write_json_atomically};
+use crate::io::{TimeseriesWriter, checkpoint, write_json_atomically};
 use crate::observe::{self, ClusterDefinition, log_schedule};
 use crate::sim::{AnySimulation, Counters, SimConfig, SimError};
 
@@ -37,6 +38,13 @@ pub struct RunArgs {
     /// Never show a progress bar
     #[arg(long)]
     pub quiet: bool,
+    /// Write a checkpoint (DIR/checkpoint.bin) at least this often, in seconds of wall time;
+    /// 0 checkpoints as often as possible
+    #[arg(long, default_value_t = 600.0)]
+    pub checkpoint_every: f64,
+    /// Continue the run in DIR from its checkpoint (all other settings come from it)
+    #[arg(long, value_name = "DIR")]
+    pub resume: Option<PathBuf>,
 }
 
 /// Everything that defines a run, as recorded in `summary.json`.
@@ -68,7 +76,63 @@ pub struct Summary {
     pub stopped_early: Option<String>,
 }
 
+/// Where a run stands: what a checkpoint adds to the engine state.
+#[derive(Clone, Copy, Debug, Serialize, Deserialize)]
+struct Progress {
+    next_sample: usize,
+    initial_energy: Option<f64>,
+    /// Length of timeseries.csv when the checkpoint was taken; rows after it are rewritten.
+    csv_bytes: u64,
+    wall_seconds: f64,
+}
+
+/// A checkpoint's content. The plan goes as a tuple: the binary format has no `flatten`.
+type CheckpointParts = (
+    (SimConfig, f64, f64, u32, ClusterDefinition),
+    AnySimulation,
+    Progress,
+);
+
+const CHECKPOINT_FILE: &str = "checkpoint.bin";
+
+/// Events between two looks at the clock and at the stop flag.
+const EVENTS_PER_SLICE: u64 = 100_000;
+
+/// Set by SIGINT or SIGTERM: the run loop then writes a checkpoint and stops.
+static STOP_REQUESTED: AtomicBool = AtomicBool::new(false);
+
+fn install_stop_handler() {
+    // Fails only if a handler is already installed, which is as good.
+    let _ = ctrlc::set_handler(|| STOP_REQUESTED.store(true, Ordering::SeqCst));
+}
+
+/// A run stopped by a signal, its state saved.
+#[derive(Debug, thiserror::Error)]
+#[error(
+    "interrupted at t = {time:.6e}; the state is saved, continue with: clump run --resume {dir}"
+)]
+pub struct Interrupted {
+    pub time: f64,
+    pub dir: String,
+}
+
+/// How a run is driven, beyond what defines it.
+#[derive(Clone, Copy, Debug)]
+pub struct RunOptions {
+    pub show_progress: bool,
+    pub checkpoint_every: Option<Duration>,
+}
+
 impl RunArgs {
+    fn checkpoint_interval(&self) -> anyhow::Result<Duration> {
+        Duration::try_from_secs_f64(self.checkpoint_every).map_err(|_| {
+            usage(format!(
+                "--checkpoint-every {} must be a finite number of seconds ≥ 0",
+                self.checkpoint_every
+            ))
+        })
+    }
+
     pub fn plan(&self) -> anyhow::Result<RunPlan> {
         let sim = self.model.to_config()?;
         let t_end = self
@@ -126,76 +190,215 @@ pub fn prepare_out_dir(dir: &Path, force: bool) -> anyhow::Result<()> {
 }
 
 pub fn execute(args: &RunArgs) -> anyhow::Result<Summary> {
+    let options = RunOptions {
+        show_progress: !args.quiet && std::io::stderr().is_terminal(),
+        checkpoint_every: Some(args.checkpoint_interval()?),
+    };
+    install_stop_handler();
+    if let Some(dir) = &args.resume {
+        if args.model.model.is_some() || args.t_end.is_some() || args.out.is_some() {
+            return Err(usage(
+                "--resume takes the whole configuration from the checkpoint; drop the other run flags",
+            ));
+        }
+        return resume(dir, options);
+    }
     let plan = args.plan()?;
     let out = args
         .out
         .clone()
         .ok_or_else(|| usage("--out is required: the output directory"))?;
     prepare_out_dir(&out, args.force)?;
-    let show_progress = !args.quiet && std::io::stderr().is_terminal();
-    run_plan(&plan, &out, show_progress)
+    run_plan_with(&plan, &out, options)
 }
 
-/// Runs `plan` into `out` (which must exist).
+/// Runs `plan` into `out` (which must exist), without checkpoints.
 pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Result<Summary> {
+    run_plan_with(
+        plan,
+        out,
+        RunOptions {
+            show_progress,
+            checkpoint_every: None,
+        },
+    )
+}
+
+pub fn run_plan_with(plan: &RunPlan, out: &Path, options: RunOptions) -> anyhow::Result<Summary> {
     let csv_path = out.join("timeseries.csv");
-    let mut writer = TimeseriesWriter::create(&csv_path).map_err(|e| {
+    let writer = TimeseriesWriter::create(&csv_path).map_err(|e| {
         usage(format!(
             "--out {}: cannot write {}: {e}",
             out.display(),
             csv_path.display()
         ))
     })?;
+    let sim = AnySimulation::new(&plan.sim)?;
+    let progress = Progress {
+        next_sample: 0,
+        initial_energy: None,
+        csv_bytes: 0,
+        wall_seconds: 0.0,
+    };
+    drive(plan, out, sim, progress, writer, options)
+}
+
+/// Continues the run in `dir` from its checkpoint; the time series comes out byte for byte as
+/// it would have without the interruption.
+pub fn resume(dir: &Path, options: RunOptions) -> anyhow::Result<Summary> {
+    let path = dir.join(CHECKPOINT_FILE);
+    if !path.exists() {
+        return Err(usage(format!(
+            "--resume {}: there is no {CHECKPOINT_FILE} in it",
+            dir.display()
+        )));
+    }
+    let ((sim_config, t_end, t_first, samples_per_decade, clusters), sim, progress): CheckpointParts =
+        checkpoint::read(&path).map_err(|e| usage(e.to_string()))?;
+    sim.validate().map_err(|why| {
+        usage(format!(
+            "{}: damaged ({why}); nothing was read from it",
+            path.display()
+        ))
+    })?;
+    let plan = RunPlan {
+        sim: sim_config,
+        t_end,
+        t_first,
+        samples_per_decade,
+        clusters,
+    };
+    let writer = TimeseriesWriter::resume(&dir.join("timeseries.csv"), progress.csv_bytes)
+        .map_err(|e| {
+            usage(format!(
+                "--resume {}: cannot continue timeseries.csv: {e}",
+                dir.display()
+            ))
+        })?;
+    drive(&plan, dir, sim, progress, writer, options)
+}
+
+fn save_checkpoint(
+    plan: &RunPlan,
+    out: &Path,
+    sim: &AnySimulation,
+    progress: Progress,
+) -> anyhow::Result<()> {
+    let parts = (
+        (
+            &plan.sim,
+            plan.t_end,
+            plan.t_first,
+            plan.samples_per_decade,
+            &plan.clusters,
+        ),
+        sim,
+        progress,
+    );
+    checkpoint::write(&out.join(CHECKPOINT_FILE), &parts)?;
+    Ok(())
+}
+
+/// The sampling loop, from wherever `progress` says the run stands.
+fn drive(
+    plan: &RunPlan,
+    out: &Path,
+    mut sim: AnySimulation,
+    mut progress: Progress,
+    mut writer: TimeseriesWriter,
+    options: RunOptions,
+) -> anyhow::Result<Summary> {
     let started = Instant::now();
-    let mut sim = AnySimulation::new(&plan.sim)?;
+    let mut last_checkpoint = Instant::now();
     let schedule = log_schedule(plan.t_first, plan.t_end, plan.samples_per_decade);
-    let progress = if show_progress {
+    let bar = if options.show_progress {
         let bar = ProgressBar::new(schedule.len() as u64);
         bar.set_style(
             ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} samples {msg}")
                 .expect("the progress template is valid")
                 .progress_chars("=> "),
         );
+        bar.set_position(progress.next_sample as u64);
         bar
     } else {
         ProgressBar::hidden()
     };
-    let mut initial_energy = None;
+    let wall = |progress: &Progress| progress.wall_seconds + started.elapsed().as_secs_f64();
     let mut stopped_early = None;
-    for &t in &schedule {
-        match sim.advance_to(t) {
-            Ok(()) => {}
+    while let Some(&t) = schedule.get(progress.next_sample) {
+        match sim.advance_until(t, EVENTS_PER_SLICE) {
+            Ok(true) => {
+                // Taken from the first row itself, so that its energy ratio is exactly 1.
+                let e0 = *progress
+                    .initial_energy
+                    .get_or_insert_with(|| sim.measure().kinetic_energy);
+                let row = observe::measure(&sim, plan.sim.model, &plan.clusters, e0);
+                writer.write(&row)?;
+                progress.next_sample += 1;
+                progress.csv_bytes = writer.bytes()?;
+                bar.set_message(format!("t = {t:.3e}, {} collisions", row.collisions));
+                bar.inc(1);
+            }
+            Ok(false) => {}
             Err(e @ SimError::FiniteSize { .. }) => {
                 stopped_early = Some(e.to_string());
                 break;
             }
             Err(e) => {
-                write_summary(plan, out, &sim, started, Some(e.to_string()))?;
+                write_summary(plan, out, &sim, wall(&progress), Some(e.to_string()))?;
                 return Err(e.into());
             }
         }
-        // Taken from the first row itself, so that its energy ratio is exactly 1.
-        let e0 = *initial_energy.get_or_insert_with(|| sim.measure().kinetic_energy);
-        let row = observe::measure(&sim, plan.sim.model, &plan.clusters, e0);
-        writer.write(&row)?;
-        progress.set_message(format!("t = {t:.3e}, {} collisions", row.collisions));
-        progress.inc(1);
+        if STOP_REQUESTED.load(Ordering::SeqCst) {
+            bar.finish_and_clear();
+            let saved = Progress {
+                wall_seconds: wall(&progress),
+                ..progress
+            };
+            save_checkpoint(plan, out, &sim, saved)?;
+            write_summary(
+                plan,
+                out,
+                &sim,
+                saved.wall_seconds,
+                Some("interrupted".into()),
+            )?;
+            return Err(Interrupted {
+                time: sim.time(),
+                dir: out.display().to_string(),
+            }
+            .into());
+        }
+        if options
+            .checkpoint_every
+            .is_some_and(|every| last_checkpoint.elapsed() >= every)
+        {
+            save_checkpoint(
+                plan,
+                out,
+                &sim,
+                Progress {
+                    wall_seconds: wall(&progress),
+                    ..progress
+                },
+            )?;
+            last_checkpoint = Instant::now();
+        }
     }
-    progress.finish_and_clear();
+    bar.finish_and_clear();
     if let Some(reason) = &stopped_early {
         eprintln!("note: stopped at t = {:.6e}: {reason}", sim.time());
     }
-    write_summary(plan, out, &sim, started, stopped_early)
+    write_summary(plan, out, &sim, wall(&progress), stopped_early)
 }
 
 fn write_summary(
     plan: &RunPlan,
     out: &Path,
     sim: &AnySimulation,
-    started: Instant,
+    wall_seconds: f64,
     stopped_early: Option<String>,
 ) -> anyhow::Result<Summary> {
-    let wall_seconds = started.elapsed().as_secs_f64();
     let counters = sim.counters();
     let summary = Summary {
         program: "clump",

@@ -1,7 +1,9 @@
-//! Output files: the time series as CSV, the run's record as JSON.
+//! Output files: the time series as CSV, the run's record as JSON, checkpoints.
+
+pub mod checkpoint;
 
 use std::fs::File;
-use std::io::{BufWriter, Write};
+use std::io::{BufWriter, Seek, Write};
 use std::path::{Path, PathBuf};
 
 use crate::observe::Row;
@@ -17,6 +19,28 @@ impl TimeseriesWriter {
         Ok(Self {
             writer: csv::Writer::from_writer(BufWriter::new(file)),
         })
+    }
+
+    /// Continues a file after its first `keep` bytes, dropping whatever follows them (rows
+    /// written after the checkpoint that is being resumed).
+    pub fn resume(path: &Path, keep: u64) -> std::io::Result<Self> {
+        let mut file = std::fs::OpenOptions::new().write(true).open(path)?;
+        if file.metadata()?.len() < keep {
+            return Err(std::io::Error::other(format!(
+                "it is shorter than the {keep} bytes checkpointed"
+            )));
+        }
+        file.set_len(keep)?;
+        file.seek(std::io::SeekFrom::End(0))?;
+        let writer = csv::WriterBuilder::new()
+            .has_headers(keep == 0)
+            .from_writer(BufWriter::new(file));
+        Ok(Self { writer })
+    }
+
+    /// Bytes in the file so far (everything written is flushed).
+    pub fn bytes(&self) -> std::io::Result<u64> {
+        self.writer.get_ref().get_ref().metadata().map(|m| m.len())
     }
 
     pub fn write(&mut self, row: &Row) -> std::io::Result<()> {

@@ -10,7 +10,7 @@ pub const NONE: u32 = u32::MAX;
 /// Up to 3^3 neighbouring cell indices.
 pub type CellSet = ([u32; 27], usize);
 
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct Grid<const D: usize> {
     pub cells_per_side: usize,
     pub side: f64,
@@ -18,6 +18,7 @@ pub struct Grid<const D: usize> {
     pub head: Vec<u32>,
     pub next: Vec<u32>,
     prev: Vec<u32>,
+    #[serde(with = "super::serde_arrays::flat")]
     pub coord: Vec<[u32; D]>,
 }
 
@@ -170,6 +171,49 @@ impl<const D: usize> Grid<D> {
         self.next = vec![NONE; capacity];
         self.prev = vec![NONE; capacity];
         self.coord = vec![[0; D]; capacity];
+    }
+
+    /// Whether the lists are well formed for `n` particles: every link in range, every live
+    /// particle in the cell its coordinate names. Guards against damaged checkpoints.
+    pub fn is_consistent(&self, n: usize, alive: &[bool]) -> bool {
+        let cells = self.cells_per_side.checked_pow(D as u32);
+        if cells != Some(self.head.len())
+            || [self.next.len(), self.prev.len(), self.coord.len()] != [n; 3]
+            || !(self.side > 0.0 && self.box_len > 0.0)
+        {
+            return false;
+        }
+        let in_range = |k: u32| k == NONE || (k as usize) < n;
+        if !self
+            .head
+            .iter()
+            .chain(&self.next)
+            .chain(&self.prev)
+            .all(|&k| in_range(k))
+        {
+            return false;
+        }
+        if self
+            .coord
+            .iter()
+            .flatten()
+            .any(|&c| c as usize >= self.cells_per_side)
+        {
+            return false;
+        }
+        let mut seen = vec![false; n];
+        for (cell, &first) in self.head.iter().enumerate() {
+            let mut k = first;
+            while k != NONE {
+                let i = k as usize;
+                if seen[i] || self.index(&self.coord[i]) != cell {
+                    return false;
+                }
+                seen[i] = true;
+                k = self.next[i];
+            }
+        }
+        seen == alive
     }
 
     pub fn bytes(&self) -> usize {

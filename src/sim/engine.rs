@@ -20,16 +20,18 @@ use crate::snapshot::Snapshot;
 /// Position, velocity, own clock and size: everything the pair prediction reads of a
 /// neighbour, together in one cache line (exactly filled in 3D), so that reading a neighbour
 /// costs one memory access.
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 struct Body<const D: usize> {
+    #[serde(with = "super::serde_arrays::array")]
     pos: Vector<D>,
+    #[serde(with = "super::serde_arrays::array")]
     vel: Vector<D>,
     time: f64,
     diameter: f64,
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Prediction {
     collision_time: f64,
     crossing_time: f64,
@@ -119,6 +121,9 @@ const REORDER_EVENTS_PER_PARTICLE: u64 = 2;
 /// merge); below it the difference is round-off.
 const OVERLAP_TOLERANCE: f64 = 1e-12;
 
+/// The whole state of a run. It serialises completely (queue order and stale predictions
+/// included), so that a run restored from a checkpoint continues exactly as it would have.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub struct Simulation<const D: usize> {
     box_len: f64,
     rule: CollisionRule,
@@ -275,6 +280,41 @@ impl<const D: usize> Simulation<D> {
         self.time
     }
 
+    /// Checks the internal invariants of a state read from outside (a checkpoint), so that a
+    /// damaged one is refused instead of failing later.
+    pub fn validate(&self) -> Result<(), String> {
+        let n = self.bodies.len();
+        let lengths = [
+            self.mass.len(),
+            self.last_collision.len(),
+            self.alive.len(),
+            self.predictions.len(),
+        ];
+        if lengths != [n; 4] {
+            return Err("particle arrays differ in length".into());
+        }
+        if self.alive.iter().filter(|&&a| a).count() != self.n_alive {
+            return Err("the live-particle count does not match".into());
+        }
+        if !(self.box_len > 0.0 && self.box_len.is_finite() && self.time >= 0.0) {
+            return Err("box side or time out of range".into());
+        }
+        if self
+            .predictions
+            .iter()
+            .any(|p| p.partner as usize >= n || p.crossing as usize >= 2 * D)
+        {
+            return Err("a prediction names a particle that does not exist".into());
+        }
+        if !self.grid.is_consistent(n, &self.alive) {
+            return Err("the cell lists are inconsistent".into());
+        }
+        if !self.queue.is_consistent(n) {
+            return Err("the event queue is inconsistent".into());
+        }
+        Ok(())
+    }
+
     pub fn box_len(&self) -> f64 {
         self.box_len
     }
@@ -397,16 +437,22 @@ impl<const D: usize> Simulation<D> {
 
     /// Runs every event up to and including time `t`, then sets the clock to `t`.
     pub fn advance_to(&mut self, t: f64) -> Result<(), SimError> {
-        loop {
+        self.advance_until(t, u64::MAX).map(|_| ())
+    }
+
+    /// Like [`Self::advance_to`] but stops after `max_events` events; returns whether the clock
+    /// reached `t`. Advancing in such slices runs exactly the same events as in one go.
+    pub fn advance_until(&mut self, t: f64, max_events: u64) -> Result<bool, SimError> {
+        for _ in 0..max_events {
             self.maintain();
             let (next, i) = self.queue.peek();
             if next > t || next == f64::INFINITY {
-                break;
+                self.time = self.time.max(t);
+                return Ok(true);
             }
             self.step(next, i)?;
         }
-        self.time = self.time.max(t);
-        Ok(())
+        Ok(false)
     }
 
     /// Runs events until `count` more collisions have happened (or nothing is left to happen).

@@ -7,6 +7,7 @@ pub mod config;
 pub mod engine;
 pub mod init;
 pub mod queue;
+mod serde_arrays;
 pub mod vector;
 
 pub use collide::{CollapseGuard, CollisionRule};
@@ -16,6 +17,7 @@ pub use engine::{Counters, Particle, SimError, Simulation};
 use crate::snapshot::Snapshot;
 
 /// A simulation of any dimension.
+#[derive(serde::Serialize, serde::Deserialize)]
 pub enum AnySimulation {
     D1(Simulation<1>),
     D2(Simulation<2>),
@@ -67,6 +69,15 @@ impl AnySimulation {
 
     pub fn advance_to(&mut self, t: f64) -> Result<(), SimError> {
         each_dim!(self, s => s.advance_to(t))
+    }
+
+    /// See [`Simulation::advance_until`].
+    pub fn advance_until(&mut self, t: f64, max_events: u64) -> Result<bool, SimError> {
+        each_dim!(self, s => s.advance_until(t, max_events))
+    }
+
+    pub fn validate(&self) -> Result<(), String> {
+        each_dim!(self, s => s.validate())
     }
 
     /// Runs events until `count` more collisions have happened (or nothing is left to happen).

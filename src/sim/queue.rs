@@ -5,7 +5,7 @@
 
 const ARITY: usize = 4;
 
-#[derive(Clone, Debug, Default)]
+#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
 pub struct EventQueue {
     heap: Vec<(f64, u32)>,
     slot: Vec<u32>,
@@ -98,6 +98,18 @@ impl EventQueue {
         }
         self.heap[k] = entry;
         self.slot[entry.1 as usize] = k as u32;
+    }
+
+    /// Whether this is a valid heap over particles `0..n` (guards against damaged checkpoints).
+    pub fn is_consistent(&self, n: usize) -> bool {
+        self.heap.len() == n
+            && self.slot.len() == n
+            && self.heap.iter().enumerate().all(|(k, &(t, i))| {
+                (i as usize) < n
+                    && self.slot[i as usize] as usize == k
+                    && !t.is_nan()
+                    && (k == 0 || self.heap[(k - 1) / ARITY].0 <= t)
+            })
     }
 
     pub fn bytes(&self) -> usize {
