@@ -358,3 +358,24 @@ fn one_dimensional_aggregation_has_exponent_two_thirds() {
         "1D BAM θ = {theta} ± {err} (runs {slopes:?})"
     );
 }
+
+/// Issue 7's long-run watchdog: 10⁸ elastic collisions keep the energy to 10⁻⁹ and no pair ever
+/// collides more than 10⁻⁹ σ off contact. About five minutes: `cargo test --release -- --ignored`.
+#[test]
+#[ignore]
+fn a_hundred_million_elastic_collisions_stay_exact() {
+    let mut sim = elastic::<3>(0.3, 100_000, 17);
+    let e0 = sim.kinetic_energy();
+    for _ in 0..100 {
+        sim.advance_collisions(1_000_000).unwrap();
+        let drift = (sim.kinetic_energy() / e0 - 1.0).abs();
+        assert!(
+            drift < 1e-9,
+            "energy drift {drift:e} after {} collisions",
+            sim.counters().collisions
+        );
+        let worst = sim.counters().worst_contact_error;
+        assert!(worst < 1e-9, "a collision {worst:e} off contact");
+    }
+    assert!(sim.max_overlap() < 1e-9);
+}

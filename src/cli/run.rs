@@ -95,6 +95,9 @@ type CheckpointParts = (
 
 const CHECKPOINT_FILE: &str = "checkpoint.bin";
 
+/// Largest relative difference tolerated between E0 and E plus the energy booked as lost.
+const ENERGY_WATCHDOG: f64 = 1e-9;
+
 /// Events between two looks at the clock and at the stop flag.
 const EVENTS_PER_SLICE: u64 = 100_000;
 
@@ -334,6 +337,15 @@ fn drive(
                     .get_or_insert_with(|| sim.measure().kinetic_energy);
                 let row = observe::measure(&sim, plan.sim.model, &plan.clusters, e0);
                 writer.write(&row)?;
+                let drift = sim.energy_drift(e0);
+                if drift > ENERGY_WATCHDOG {
+                    let why =
+                        format!("energy bookkeeping drifted by {drift:.2e} of E0 by t = {t:.6e}");
+                    write_summary(plan, out, &sim, wall(&progress), Some(why.clone()))?;
+                    anyhow::bail!(
+                        "{why}; the run is stopped, its output kept (please report this)"
+                    );
+                }
                 progress.next_sample += 1;
                 progress.csv_bytes = writer.bytes()?;
                 bar.set_message(format!("t = {t:.3e}, {} collisions", row.collisions));

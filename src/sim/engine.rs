@@ -105,6 +105,9 @@ pub struct Counters {
     pub cell_crossings: u64,
     pub stale_events: u64,
     pub grid_rebuilds: u64,
+    /// Largest |distance / contact distance − 1| of a colliding pair at its collision: the
+    /// overlap (or gap) that round-off allowed, a watchdog that costs nothing.
+    pub worst_contact_error: f64,
 }
 
 /// Stall watchdog: this many consecutive events at one instant means the dynamics no longer
@@ -722,7 +725,17 @@ impl<const D: usize> Simulation<D> {
                 let dr = minimum_image(sub(&self.bodies[j].pos, &self.bodies[i].pos), self.box_len);
                 let dv = sub(&self.bodies[j].vel, &self.bodies[i].vel);
                 let since = self.time - self.last_collision[i].max(self.last_collision[j]);
-                let normal_speed = (dot(&dr, &dv) / norm2(&dr).sqrt()).abs();
+                let distance = norm2(&dr).sqrt();
+                let contact_error =
+                    (distance / (0.5 * (self.bodies[i].diameter + self.bodies[j].diameter)) - 1.0)
+                        .abs();
+                debug_assert!(
+                    contact_error < 1e-9,
+                    "pair {i}, {j} collides at {contact_error:e} off contact"
+                );
+                self.counters.worst_contact_error =
+                    self.counters.worst_contact_error.max(contact_error);
+                let normal_speed = (dot(&dr, &dv) / distance).abs();
                 let e = guard.effective_restitution(e, since, normal_speed);
                 let b = bounce(&dr, &dv, self.mass[i], self.mass[j], e);
                 self.bodies[i].vel = add_scaled(&self.bodies[i].vel, 1.0, &b.dv_i);

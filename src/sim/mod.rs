@@ -76,6 +76,11 @@ impl AnySimulation {
         each_dim!(self, s => s.advance_until(t, max_events))
     }
 
+    /// |E + energy lost − E0| / E0: zero but for round-off, since every collision books its loss.
+    pub fn energy_drift(&self, initial_energy: f64) -> f64 {
+        each_dim!(self, s => (s.kinetic_energy() + s.energy_lost() - initial_energy).abs() / initial_energy)
+    }
+
     pub fn validate(&self) -> Result<(), String> {
         each_dim!(self, s => s.validate())
     }
