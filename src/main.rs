@@ -2,16 +2,16 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use clump::cli::{Cli, Command, UsageError, bench, run};
+use clump::explorer::{self, ExploreArgs};
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Run(args)) => run::execute(args).map(|_| ()),
         Some(Command::Bench(args)) => bench::execute(args),
-        None => {
-            eprintln!("clump: give a subcommand; see `clump --help`");
-            return ExitCode::from(2);
-        }
+        Some(Command::Explore(args)) => explorer::execute(args),
+        // With no subcommand clump opens the explorer on its default system.
+        None => explorer::execute(&ExploreArgs::defaults()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

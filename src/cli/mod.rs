@@ -22,6 +22,9 @@ pub enum Command {
     Run(run::RunArgs),
     /// Measure engine throughput on the standard systems.
     Bench(bench::BenchArgs),
+    /// Watch a system cluster live in a window (the default without a subcommand).
+    #[command(allow_negative_numbers = true)]
+    Explore(crate::explorer::ExploreArgs),
 }
 
 /// Bad input: reported as one sentence with exit status 2.

@@ -1,0 +1,1320 @@
+//! The egui panels: system form, run controls, view settings, export, help, live plots, and the
+//! scene itself as an image in the central panel.
+//!
+//! [`Panels`] holds everything the user sees and edits. Each frame it takes the worker's newest
+//! frame and reports ([`Panels::on_frame`], [`Panels::on_report`]), draws itself
+//! ([`Panels::show`]) and returns what only the window can do ([`Action`]s: commands for the
+//! simulation, a PNG export).
+
+use std::path::PathBuf;
+
+use egui::{Color32, Key, Pos2, Rect, RichText, Sense, Stroke, TextureId, Vec2};
+use egui_plot::{
+    AxisHints, Bar, BarChart, Corner, GridInput, GridMark, HLine, Legend, Line, LineStyle, Plot,
+    PlotPoints,
+};
+
+use super::scene::SceneCamera;
+use super::series::{
+    self, History, VelocityHistogram, cpy_exponent, guide_line, local_slopes, log_log,
+    maxwell_boltzmann, velocity_histogram,
+};
+use super::worker::{Command, Frame, Report, RunState, Speed};
+use crate::cli::ModelArgs;
+use crate::io::preset::{self, Preset, PresetColor};
+use crate::render::{ColorBy, ColorRange, ColorScale, Coloring, Palette, View};
+use crate::sim::{Model, SimConfig, VelocityDistribution};
+
+/// Curve colours, distinct from the particle palettes' greens and purples so that the smoke
+/// test can find the curves.
+pub const ENERGY_COLOR: Color32 = Color32::from_rgb(255, 128, 0);
+pub const MASS_COLOR: Color32 = Color32::from_rgb(0, 170, 255);
+const GUIDE_COLOR: Color32 = Color32::from_gray(150);
+const ERROR_COLOR: Color32 = Color32::from_rgb(255, 90, 90);
+
+/// How many decades of t the power-law guides span, back from the newest point.
+const GUIDE_DECADES: f64 = 1.5;
+/// Height of the live strip of rods above a 1D space-time diagram, in points.
+const STRIP_HEIGHT: f32 = 48.0;
+/// Rows kept in a 1D space-time diagram.
+const SPACETIME_ROWS: usize = 360;
+
+/// What the window must do on the panels' behalf.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Action {
+    Send(Command),
+    ExportPng {
+        path: PathBuf,
+        width: u32,
+        height: u32,
+    },
+}
+
+/// Which form field an error is about, to mark it.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Field {
+    Dim,
+    Size,
+    Phi,
+    E,
+    Tc,
+    Seed,
+}
+
+/// The system form: text as typed, validated into a [`SimConfig`] on every change.
+#[derive(Clone, Debug)]
+struct Form {
+    model: Model,
+    dim: usize,
+    by_box: bool,
+    size: String,
+    phi: String,
+    e: String,
+    tc: String,
+    seed: String,
+    velocities: VelocityDistribution,
+}
+
+impl Form {
+    fn from_config(c: &SimConfig, by_box: bool) -> Self {
+        Self {
+            model: c.model,
+            dim: c.dim,
+            by_box,
+            size: if by_box {
+                format!("{}", c.box_len)
+            } else {
+                c.n.to_string()
+            },
+            phi: format!("{}", round_sig(c.phi, 6)),
+            e: format!("{}", if c.model == Model::Ggm { c.e } else { 0.8 }),
+            tc: format!("{}", c.guard.tc),
+            seed: c.seed.to_string(),
+            velocities: c.velocities,
+        }
+    }
+
+    /// The configuration, or the reason it is not one (the engine's own message) and the field.
+    fn validate(&self, elastic_below: f64) -> Result<SimConfig, (String, Option<Field>)> {
+        let number = |text: &str, name: &str, field| {
+            text.trim()
+                .parse::<f64>()
+                .map_err(|_| (format!("{name}: `{text}` is not a number"), Some(field)))
+        };
+        let phi = number(&self.phi, "φ", Field::Phi)?;
+        let e = number(&self.e, "e", Field::E)?;
+        let tc = number(&self.tc, "tc", Field::Tc)?;
+        let seed = self.seed.trim().parse::<u64>().map_err(|_| {
+            (
+                format!("seed: `{}` is not a whole number ≥ 0", self.seed),
+                Some(Field::Seed),
+            )
+        })?;
+        let (n, box_len) = if self.by_box {
+            (None, Some(number(&self.size, "L", Field::Size)?))
+        } else {
+            let n = self.size.trim().parse::<usize>().map_err(|_| {
+                (
+                    format!("N: `{}` is not a whole number", self.size),
+                    Some(Field::Size),
+                )
+            })?;
+            (Some(n), None)
+        };
+        let args = ModelArgs {
+            model: Some(self.model),
+            dim: Some(self.dim),
+            phi: Some(phi),
+            n,
+            box_len,
+            e,
+            seed,
+            tc,
+            elastic_below,
+            velocities: self.velocities,
+        };
+        args.to_config().map_err(|err| {
+            let message = err.to_string();
+            let field = [
+                ("--dim", Field::Dim),
+                ("--phi", Field::Phi),
+                ("--n ", Field::Size),
+                ("--box", Field::Size),
+                ("--e ", Field::E),
+                ("--tc", Field::Tc),
+            ]
+            .into_iter()
+            .find(|(flag, _)| message.contains(flag))
+            .map(|(_, f)| f);
+            (message, field)
+        })
+    }
+}
+
+/// The particle last clicked, as it was then.
+#[derive(Clone, Debug, PartialEq)]
+struct Picked {
+    time: f64,
+    position: [f32; 3],
+    mass: f32,
+    diameter: f32,
+    velocity: [f32; 3],
+}
+
+/// A 1D space-time diagram: one row of pixels per frame received, newest at the bottom.
+struct Spacetime {
+    width: u32,
+    rows: std::collections::VecDeque<(f64, Vec<u8>)>,
+    /// The view the rows were drawn with; a change starts the diagram afresh.
+    view: Option<View>,
+    texture: Option<egui::TextureHandle>,
+    dirty: bool,
+}
+
+/// Everything the user sees and edits.
+pub struct Panels {
+    pub title: String,
+    pub description: String,
+    form: Form,
+    /// The elastic-below guard is a flag without a form field; it is carried over as given.
+    elastic_below: f64,
+    config: SimConfig,
+    presets: Vec<Preset>,
+    running: bool,
+    flat_out: bool,
+    /// log10 of the simulated time per wall second.
+    rate_log10: f64,
+    step_dt: f64,
+    pause_at: Option<f64>,
+    coloring: Coloring,
+    camera: SceneCamera,
+    history: History,
+    run: u64,
+    awaiting_start: bool,
+    stopped: Option<String>,
+    frame: Option<Frame>,
+    histogram: Option<VelocityHistogram>,
+    picked: Option<Picked>,
+    spacetime: Spacetime,
+    export_width: u32,
+    export_height: u32,
+    export_dir: String,
+    message: Option<(String, bool)>,
+    /// Where the scene and the plots were drawn in the last frame, in points.
+    pub scene_rect: Option<Rect>,
+    pub plots_rect: Option<Rect>,
+    /// Frames per second of the window, for the status line.
+    pub fps: f64,
+}
+
+/// The scene as the window last rendered it, for the central panel.
+#[derive(Clone, Copy, Debug)]
+pub struct SceneImage {
+    /// For egui to draw; `None` when the window copies the scene into place itself.
+    pub texture: Option<TextureId>,
+    /// The colour range the renderer used for this picture.
+    pub scale: Option<ColorScale>,
+}
+
+impl Panels {
+    pub fn new(preset: &Preset, config: SimConfig, start_running: bool) -> Self {
+        let color_by = match preset.color_by {
+            Some(PresetColor::Mass) => ColorBy::Mass,
+            Some(PresetColor::Diameter) => ColorBy::Diameter,
+            Some(PresetColor::Speed) => ColorBy::Speed,
+            Some(PresetColor::Density) => ColorBy::Density,
+            None if config.model == Model::Ggm => ColorBy::Density,
+            None => ColorBy::Mass,
+        };
+        let presets = preset::builtin_names()
+            .filter_map(|name| Preset::load(name).ok())
+            .collect();
+        Self {
+            title: preset.name.clone(),
+            description: preset.description.clone(),
+            form: Form::from_config(&config, preset.box_len.is_some()),
+            elastic_below: config.guard.elastic_below,
+            camera: SceneCamera::whole_box(config.dim, config.box_len),
+            config,
+            presets,
+            running: start_running,
+            flat_out: true,
+            rate_log10: 1.0,
+            step_dt: 1.0,
+            pause_at: preset.t_end,
+            coloring: Coloring {
+                by: color_by,
+                log_scale: matches!(color_by, ColorBy::Mass | ColorBy::Diameter),
+                ..Coloring::default()
+            },
+            history: History::default(),
+            run: 0,
+            awaiting_start: true,
+            stopped: None,
+            frame: None,
+            histogram: None,
+            picked: None,
+            spacetime: Spacetime {
+                width: 0,
+                rows: Default::default(),
+                view: None,
+                texture: None,
+                dirty: false,
+            },
+            export_width: 1920,
+            export_height: 1080,
+            export_dir: ".".into(),
+            message: None,
+            scene_rect: None,
+            plots_rect: None,
+            fps: 0.0,
+        }
+    }
+
+    /// The commands that set the worker up as the panels are at the start.
+    pub fn initial_commands(&self) -> Vec<Command> {
+        vec![Command::PauseAt(self.pause_at)]
+    }
+
+    pub fn frame(&self) -> Option<&Frame> {
+        self.frame.as_ref()
+    }
+
+    pub fn plotted_points(&self) -> usize {
+        self.history.plotted().len()
+    }
+
+    pub fn on_report(&mut self, report: Report) {
+        match report {
+            Report::Started { run, config } => {
+                if config.dim != self.config.dim || config.box_len != self.config.box_len {
+                    self.camera = SceneCamera::whole_box(config.dim, config.box_len);
+                }
+                self.run = run;
+                self.config = config;
+                self.awaiting_start = false;
+                self.stopped = None;
+                self.history.clear();
+                self.picked = None;
+                self.frame = None;
+                self.spacetime.rows.clear();
+            }
+            Report::Sample {
+                run,
+                row,
+                scheduled,
+            } if run == self.run => self.history.push(row, scheduled),
+            // A run whose set-up failed has no start report: its stop replaces the old run.
+            Report::Stopped { run, reason } if run >= self.run => {
+                if run > self.run {
+                    self.run = run;
+                    self.history.clear();
+                    self.frame = None;
+                }
+                self.awaiting_start = false;
+                self.running = false;
+                self.stopped = Some(reason);
+            }
+            _ => {}
+        }
+    }
+
+    /// Takes a frame the worker published; frames of a run already replaced are dropped.
+    pub fn on_frame(&mut self, frame: Frame) {
+        if frame.run != self.run || self.awaiting_start {
+            return;
+        }
+        if frame.state == RunState::Paused {
+            self.running = false;
+        }
+        self.histogram = velocity_histogram(&frame.snapshot, 40);
+        if frame.snapshot.dim == 1 {
+            self.add_spacetime_row(&frame);
+        }
+        self.frame = Some(frame);
+    }
+
+    /// What the renderer should draw: the live scene has no colour bar of its own (the panel
+    /// draws one beside it, so that the texture maps straight to the world for picking).
+    pub fn view(&self) -> View {
+        View {
+            coloring: self.coloring,
+            colorbar: false,
+            camera2d: Some(self.camera.camera2d),
+            camera3d: Some(self.camera.camera3d),
+            ..View::default()
+        }
+    }
+
+    /// The view of an exported picture: the same, with the renderer's colour bar.
+    pub fn export_view(&self) -> View {
+        View {
+            colorbar: true,
+            ..self.view()
+        }
+    }
+
+    /// The size in pixels the scene texture should have (the live strip, in 1D).
+    pub fn scene_texture_size(&self, pixels_per_point: f32) -> Option<[u32; 2]> {
+        let rect = self.scene_rect?;
+        let height = if self.config.dim == 1 {
+            STRIP_HEIGHT.min(rect.height())
+        } else {
+            rect.height()
+        };
+        let w = (rect.width() * pixels_per_point).round() as u32;
+        let h = (height * pixels_per_point).round() as u32;
+        (w >= 8 && h >= 8).then_some([w, h])
+    }
+
+    fn add_spacetime_row(&mut self, frame: &Frame) {
+        let Some(rect) = self.scene_rect else { return };
+        let width = (rect.width().round() as u32).max(8);
+        let view = View {
+            colorbar: false,
+            ..self.view()
+        };
+        if self.spacetime.width != width || self.spacetime.view.as_ref() != Some(&view) {
+            self.spacetime.rows.clear();
+            self.spacetime.width = width;
+            self.spacetime.view = Some(view.clone());
+        }
+        // One snapshot makes one row; the diagram is the rows stacked.
+        match crate::render::spacetime::spacetime(
+            std::slice::from_ref(&frame.snapshot),
+            &view,
+            width,
+        ) {
+            Ok(image) => {
+                self.spacetime
+                    .rows
+                    .push_back((frame.snapshot.time, image.into_raw()));
+                while self.spacetime.rows.len() > SPACETIME_ROWS {
+                    self.spacetime.rows.pop_front();
+                }
+                self.spacetime.dirty = true;
+            }
+            Err(e) => self.message = Some((e.to_string(), true)),
+        }
+    }
+
+    /// Tells the panels how an export went.
+    pub fn report_error(&mut self, message: String) {
+        self.message = Some((message, true));
+    }
+
+    pub fn report_export(&mut self, result: Result<PathBuf, String>) {
+        self.message = Some(match result {
+            Ok(path) => (format!("saved {}", path.display()), false),
+            Err(e) => (e, true),
+        });
+    }
+
+    /// Draws everything; returns what the window must do.
+    pub fn show(&mut self, ui: &mut egui::Ui, scene: SceneImage) -> Vec<Action> {
+        let mut actions = Vec::new();
+        self.shortcuts(ui, &mut actions);
+        // No fills: the window clears to the panel colour (see `app`).
+        let frame = egui::Frame::NONE.inner_margin(6.0);
+        egui::Panel::top("controls")
+            .frame(frame)
+            .show(ui, |ui| self.controls(ui, &mut actions));
+        egui::Panel::left("settings")
+            .frame(frame)
+            .resizable(false)
+            .exact_size(290.0)
+            .show(ui, |ui| {
+                egui::ScrollArea::vertical().show(ui, |ui| self.settings(ui, &mut actions));
+            });
+        egui::Panel::right("plots")
+            .frame(frame)
+            .resizable(false)
+            .exact_size(400.0)
+            .show(ui, |ui| {
+                self.plots_rect = Some(ui.max_rect());
+                self.plots(ui);
+            });
+        egui::CentralPanel::no_frame().show(ui, |ui| self.scene(ui, scene));
+        actions
+    }
+
+    fn shortcuts(&mut self, ui: &egui::Ui, actions: &mut Vec<Action>) {
+        if ui.ctx().egui_wants_keyboard_input() {
+            return;
+        }
+        let (space, s, r) = ui.input(|i| {
+            (
+                i.key_pressed(Key::Space),
+                i.key_pressed(Key::S),
+                i.key_pressed(Key::R),
+            )
+        });
+        if space {
+            self.toggle_running(actions);
+        }
+        if s {
+            self.step(actions);
+        }
+        if r {
+            self.reset(actions, self.config.clone());
+        }
+    }
+
+    fn toggle_running(&mut self, actions: &mut Vec<Action>) {
+        if self.stopped.is_some() {
+            return;
+        }
+        self.running = !self.running;
+        actions.push(Action::Send(if self.running {
+            Command::Run
+        } else {
+            Command::Pause
+        }));
+    }
+
+    fn step(&mut self, actions: &mut Vec<Action>) {
+        if self.stopped.is_none() {
+            self.running = false;
+            actions.push(Action::Send(Command::Step(self.step_dt)));
+        }
+    }
+
+    fn reset(&mut self, actions: &mut Vec<Action>, config: SimConfig) {
+        self.awaiting_start = true;
+        self.stopped = None;
+        actions.push(Action::Send(Command::Reset(Box::new(config))));
+    }
+
+    fn controls(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+        ui.horizontal_wrapped(|ui| {
+            ui.strong(format!("clump explorer · {}", self.title));
+            ui.label(RichText::new(&self.description).weak());
+        });
+        ui.horizontal(|ui| {
+            let label = if self.running { "Pause" } else { "Run" };
+            if ui
+                .add_enabled(self.stopped.is_none(), egui::Button::new(label))
+                .on_hover_text("space")
+                .clicked()
+            {
+                self.toggle_running(actions);
+            }
+            if ui
+                .add_enabled(self.stopped.is_none(), egui::Button::new("Step"))
+                .on_hover_text("s: advance by Δt, then pause")
+                .clicked()
+            {
+                self.step(actions);
+            }
+            ui.add(
+                egui::DragValue::new(&mut self.step_dt)
+                    .range(1e-4..=1e6)
+                    .speed(0.05)
+                    .prefix("Δt "),
+            );
+            if ui
+                .button("Reset")
+                .on_hover_text("r: start this system again at t = 0")
+                .clicked()
+            {
+                self.reset(actions, self.config.clone());
+            }
+            ui.separator();
+            if ui
+                .checkbox(&mut self.flat_out, "as fast as possible")
+                .changed()
+            {
+                actions.push(Action::Send(Command::SetSpeed(self.speed())));
+            }
+            if !self.flat_out {
+                let slider = egui::Slider::new(&mut self.rate_log10, -3.0..=4.0)
+                    .text("log10 (sim time / s)")
+                    .fixed_decimals(1);
+                if ui.add(slider).changed() {
+                    actions.push(Action::Send(Command::SetSpeed(self.speed())));
+                }
+            }
+            ui.separator();
+            let mut pause = self.pause_at.is_some();
+            if ui.checkbox(&mut pause, "pause at t =").changed() {
+                self.pause_at = pause.then_some(self.pause_at.unwrap_or(1000.0));
+                actions.push(Action::Send(Command::PauseAt(self.pause_at)));
+            }
+            if let Some(t) = &mut self.pause_at
+                && ui
+                    .add(egui::DragValue::new(t).range(1e-3..=1e9).speed(10.0))
+                    .changed()
+            {
+                actions.push(Action::Send(Command::PauseAt(self.pause_at)));
+            }
+        });
+        ui.horizontal(|ui| {
+            match &self.frame {
+                Some(f) => {
+                    let m = &f.measurements;
+                    ui.monospace(format!(
+                        "t = {:<11.5}  collisions = {:<11}  N = {:<8}  E/E0 = {:<9.3e}  {:>9.3e} collisions/s  {:>5.1} fps",
+                        m.time,
+                        m.collisions,
+                        m.n_particles,
+                        self.history
+                            .scheduled()
+                            .first()
+                            .map_or(1.0, |r0| m.kinetic_energy / r0.kinetic_energy),
+                        f.collision_rate,
+                        self.fps
+                    ));
+                }
+                None => {
+                    ui.spinner();
+                    ui.label("setting the system up…");
+                }
+            }
+            if let Some(reason) = &self.stopped {
+                ui.colored_label(ERROR_COLOR, format!("stopped: {reason}"));
+            }
+        });
+    }
+
+    fn speed(&self) -> Speed {
+        if self.flat_out {
+            Speed::FlatOut
+        } else {
+            Speed::Rate(10f64.powf(self.rate_log10))
+        }
+    }
+
+    fn settings(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+        ui.heading("System");
+        self.preset_picker(ui, actions);
+        let validated = self.form.validate(self.elastic_below);
+        let bad = validated.as_ref().err().and_then(|(_, f)| *f);
+        egui::Grid::new("form").num_columns(2).show(ui, |ui| {
+            ui.label("model");
+            egui::ComboBox::from_id_salt("model")
+                .selected_text(match self.form.model {
+                    Model::Bam => "BAM (aggregation)",
+                    Model::Ggm => "GGM (granular gas)",
+                })
+                .show_ui(ui, |ui| {
+                    ui.selectable_value(&mut self.form.model, Model::Bam, "BAM (aggregation)");
+                    ui.selectable_value(&mut self.form.model, Model::Ggm, "GGM (granular gas)");
+                });
+            ui.end_row();
+            ui.label("dimension");
+            ui.horizontal(|ui| {
+                for d in 1..=3 {
+                    ui.selectable_value(&mut self.form.dim, d, format!("{d}D"));
+                }
+            });
+            ui.end_row();
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.form.by_box, false, "N");
+                ui.selectable_value(&mut self.form.by_box, true, "L");
+            });
+            text_field(ui, &mut self.form.size, bad == Some(Field::Size));
+            ui.end_row();
+            ui.label("φ");
+            text_field(ui, &mut self.form.phi, bad == Some(Field::Phi));
+            ui.end_row();
+            if self.form.model == Model::Ggm {
+                ui.label("e");
+                text_field(ui, &mut self.form.e, bad == Some(Field::E));
+                ui.end_row();
+                ui.label("collapse guard tc").on_hover_text(
+                    "TC model: a collision within tc of a particle's previous one is elastic; 0 is off",
+                );
+                text_field(ui, &mut self.form.tc, bad == Some(Field::Tc));
+                ui.end_row();
+            }
+            ui.label("seed");
+            text_field(ui, &mut self.form.seed, bad == Some(Field::Seed));
+            ui.end_row();
+            ui.label("velocities");
+            ui.horizontal(|ui| {
+                ui.selectable_value(&mut self.form.velocities, VelocityDistribution::Gaussian, "gaussian");
+                ui.selectable_value(&mut self.form.velocities, VelocityDistribution::Uniform, "uniform");
+            });
+            ui.end_row();
+        });
+        ui.horizontal(|ui| {
+            let apply = ui.add_enabled(validated.is_ok(), egui::Button::new("Apply"));
+            if let Ok(config) = &validated {
+                ui.label(format!("N = {}, L = {:.4}", config.n, config.box_len));
+                if apply.clicked() {
+                    self.reset(actions, config.clone());
+                }
+            }
+        });
+        if let Err((message, _)) = &validated {
+            ui.colored_label(ERROR_COLOR, message);
+        }
+
+        ui.separator();
+        ui.heading("View");
+        egui::Grid::new("view").num_columns(2).show(ui, |ui| {
+            ui.label("colour by");
+            egui::ComboBox::from_id_salt("color_by")
+                .selected_text(self.coloring.by.label())
+                .show_ui(ui, |ui| {
+                    for by in [
+                        ColorBy::Mass,
+                        ColorBy::Diameter,
+                        ColorBy::Speed,
+                        ColorBy::Density,
+                    ] {
+                        ui.selectable_value(&mut self.coloring.by, by, by.label());
+                    }
+                });
+            ui.end_row();
+            ui.label("palette");
+            egui::ComboBox::from_id_salt("palette")
+                .selected_text(format!("{:?}", self.coloring.palette))
+                .show_ui(ui, |ui| {
+                    for p in [
+                        Palette::Viridis,
+                        Palette::Inferno,
+                        Palette::Magma,
+                        Palette::Plasma,
+                        Palette::Cividis,
+                        Palette::Turbo,
+                    ] {
+                        ui.selectable_value(&mut self.coloring.palette, p, format!("{p:?}"));
+                    }
+                });
+            ui.end_row();
+        });
+        ui.checkbox(&mut self.coloring.log_scale, "logarithmic colours");
+        // A fixed range never applies here: the live range follows the data.
+        self.coloring.range = ColorRange::Auto;
+        if ui
+            .button("Whole box")
+            .on_hover_text("reset pan, zoom and orbit")
+            .clicked()
+        {
+            self.camera = SceneCamera::whole_box(self.config.dim, self.config.box_len);
+        }
+        ui.label(
+            RichText::new(match self.config.dim {
+                3 => "drag: orbit · wheel: zoom · click: pick a particle",
+                1 => "drag: pan · wheel: zoom · click the strip: pick a rod",
+                _ => "drag: pan · wheel: zoom · click: pick a particle",
+            })
+            .weak(),
+        );
+        if let Some(p) = &self.picked {
+            ui.separator();
+            ui.strong(format!("particle at t = {:.4}", p.time));
+            let d = self.config.dim;
+            let v = &p.velocity[..d];
+            ui.monospace(format!(
+                "mass      {:.5}\ndiameter  {:.5}\nposition  {:?}\nvelocity  {:?}\nspeed     {:.5}",
+                p.mass,
+                p.diameter,
+                &p.position[..d],
+                v,
+                v.iter().map(|x| x * x).sum::<f32>().sqrt()
+            ));
+        }
+
+        ui.separator();
+        ui.heading("Export");
+        ui.horizontal(|ui| {
+            ui.label("folder");
+            ui.text_edit_singleline(&mut self.export_dir);
+        });
+        ui.horizontal(|ui| {
+            ui.add(egui::DragValue::new(&mut self.export_width).range(16..=8192));
+            ui.label("×");
+            ui.add(egui::DragValue::new(&mut self.export_height).range(16..=8192));
+            if ui
+                .button("PNG")
+                .on_hover_text("the scene at this size, with a colour bar")
+                .clicked()
+            {
+                let t = self.frame.as_ref().map_or(0.0, |f| f.snapshot.time);
+                actions.push(Action::ExportPng {
+                    path: PathBuf::from(&self.export_dir)
+                        .join(format!("clump-{}-t{t:.4}.png", self.title)),
+                    width: self.export_width,
+                    height: self.export_height,
+                });
+            }
+        });
+        ui.horizontal(|ui| {
+            if ui
+                .button("time series CSV")
+                .on_hover_text(
+                    "the log-spaced samples, with the columns of clump run's timeseries.csv",
+                )
+                .clicked()
+            {
+                let path = PathBuf::from(&self.export_dir)
+                    .join(format!("clump-{}-timeseries.csv", self.title));
+                let result = self
+                    .history
+                    .write_csv(&path)
+                    .map(|()| path)
+                    .map_err(|e| e.to_string());
+                self.report_export(result);
+            }
+            ui.add_enabled(false, egui::Button::new("checkpoint"))
+                .on_disabled_hover_text("checkpoints come with the engine's checkpoint support");
+        });
+        if let Some((message, error)) = &self.message {
+            let color = if *error {
+                ERROR_COLOR
+            } else {
+                ui.visuals().text_color()
+            };
+            ui.colored_label(color, message);
+        }
+
+        ui.separator();
+        egui::CollapsingHeader::new("Help")
+            .default_open(true)
+            .show(ui, |ui| {
+                ui.monospace("space  run / pause\ns      step by Δt\nr      reset to t = 0");
+                ui.label(
+                    "Plots: E(t)/E0 and the mean mass m(t) (cluster mass for GGM) on log-log axes \
+                 with the CPY power laws t^(−2d/(d+2)) and t^(2d/(d+2)) as dashed guides; \
+                 the instantaneous \
+                 exponents θ_i = −d ln E/d ln t and ζ_i = d ln m/d ln t; and the velocity \
+                 components c = v √(m/kT) against the Maxwell–Boltzmann density.",
+                );
+            });
+    }
+
+    fn preset_picker(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+        let mut chosen = None;
+        egui::ComboBox::from_id_salt("preset")
+            .selected_text(format!("preset: {}", self.title))
+            .width(260.0)
+            .show_ui(ui, |ui| {
+                for (i, p) in self.presets.iter().enumerate() {
+                    if ui
+                        .selectable_label(p.name == self.title, &p.name)
+                        .on_hover_text(&p.description)
+                        .clicked()
+                    {
+                        chosen = Some(i);
+                    }
+                }
+            });
+        if let Some(i) = chosen {
+            let preset = self.presets[i].clone();
+            if let Ok(config) = preset.config() {
+                let running = self.running;
+                *self = Self {
+                    presets: std::mem::take(&mut self.presets),
+                    export_dir: std::mem::take(&mut self.export_dir),
+                    ..Self::new(&preset, config.clone(), running)
+                };
+                actions.push(Action::Send(Command::PauseAt(self.pause_at)));
+                self.reset(actions, config);
+            }
+        }
+    }
+
+    fn plots(&mut self, ui: &mut egui::Ui) {
+        let d = self.config.dim;
+        let s = cpy_exponent(d);
+        let rows = self.history.plotted();
+        let energy = log_log(rows, |r| r.energy_ratio);
+        let mass = log_log(rows, |r| r.mean_mass);
+        // Guides span the last decades only, where the power law should hold, and so do not
+        // stretch the axes far beyond the data.
+        let guide_range = |points: &[[f64; 2]]| match (points.first(), points.last()) {
+            (Some(a), Some(b)) => (a[0].max(b[0] - GUIDE_DECADES), b[0]),
+            _ => (-2.0, 0.0),
+        };
+        let height = ((ui.available_height() - 120.0) / 4.0).max(80.0);
+
+        ui.label(RichText::new("E(t) / E0").color(ENERGY_COLOR));
+        log_plot("energy", "E/E0", height, Corner::LeftBottom).show(ui, |plot| {
+            if let Some(&last) = energy.last() {
+                plot.line(dashed_guide(
+                    guide_line(last, -s, guide_range(&energy)),
+                    format!("CPY t^-{s:.3}"),
+                ));
+            }
+            plot.line(
+                Line::new("E/E0", PlotPoints::new(energy.clone()))
+                    .color(ENERGY_COLOR)
+                    .width(2.0),
+            );
+        });
+
+        let mass_label = match self.config.model {
+            Model::Bam => "mean mass m(t)",
+            Model::Ggm => "mean cluster mass m(t)",
+        };
+        ui.label(RichText::new(mass_label).color(MASS_COLOR));
+        log_plot("mass", "m", height, Corner::LeftTop).show(ui, |plot| {
+            if let Some(&last) = mass.last() {
+                plot.line(dashed_guide(
+                    guide_line(last, s, guide_range(&mass)),
+                    format!("CPY t^{s:.3}"),
+                ));
+            }
+            plot.line(
+                Line::new("m", PlotPoints::new(mass.clone()))
+                    .color(MASS_COLOR)
+                    .width(2.0),
+            );
+        });
+
+        ui.label("instantaneous exponents θ_i, ζ_i");
+        let theta: Vec<[f64; 2]> = local_slopes(&energy)
+            .into_iter()
+            .map(|[x, y]| [x, -y])
+            .collect();
+        let zeta = local_slopes(&mass);
+        Plot::new("exponents")
+            .height(height)
+            .legend(legend(Corner::LeftTop))
+            .x_grid_spacer(log_grid)
+            .custom_x_axes(vec![log_axis("t")])
+            .include_y(0.0)
+            .include_y(s * 1.2)
+            .show_background(false)
+            .allow_drag(false)
+            .allow_zoom(false)
+            .allow_scroll(false)
+            .show(ui, |plot| {
+                plot.hline(
+                    HLine::new(format!("CPY {s:.3}"), s)
+                        .color(GUIDE_COLOR)
+                        .style(LineStyle::dashed_dense()),
+                );
+                plot.line(Line::new("θ_i", PlotPoints::new(theta)).color(ENERGY_COLOR));
+                plot.line(Line::new("ζ_i", PlotPoints::new(zeta)).color(MASS_COLOR));
+            });
+
+        match &self.histogram {
+            Some(h) => ui.label(format!(
+                "velocity components c = v √(m/kT): kurtosis {:.2} (Maxwell–Boltzmann 3)",
+                h.kurtosis
+            )),
+            None => ui.label("velocity components"),
+        };
+        let histogram = self.histogram.clone();
+        Plot::new("velocities")
+            .height(height)
+            .legend(legend(Corner::RightTop))
+            .include_y(0.0)
+            .include_y(0.45)
+            .include_x(-series::HISTOGRAM_RANGE)
+            .include_x(series::HISTOGRAM_RANGE)
+            .show_background(false)
+            .allow_drag(false)
+            .allow_zoom(false)
+            .allow_scroll(false)
+            .show(ui, |plot| {
+                if let Some(h) = histogram {
+                    let bars = h
+                        .bins
+                        .iter()
+                        .map(|b| Bar::new(b[0], b[1]).width(h.bin_width))
+                        .collect();
+                    plot.bar_chart(
+                        BarChart::new("simulation", bars).color(Color32::from_rgb(120, 120, 200)),
+                    );
+                }
+                let mb = PlotPoints::from_explicit_callback(maxwell_boltzmann, -4.0..=4.0, 200);
+                plot.line(
+                    Line::new("Maxwell–Boltzmann", mb)
+                        .color(Color32::WHITE)
+                        .width(1.5),
+                );
+            });
+    }
+
+    fn scene(&mut self, ui: &mut egui::Ui, scene: SceneImage) {
+        let full = ui.available_rect_before_wrap();
+        let bar_width = 70.0;
+        let rect = Rect::from_min_max(full.min, Pos2::new(full.max.x - bar_width, full.max.y));
+        self.scene_rect = Some(rect);
+        let response = ui.allocate_rect(rect, Sense::click_and_drag());
+        let painter = ui.painter_at(full);
+        let strip = if self.config.dim == 1 {
+            Rect::from_min_size(
+                rect.min,
+                Vec2::new(rect.width(), STRIP_HEIGHT.min(rect.height())),
+            )
+        } else {
+            rect
+        };
+        // The scene's background around what the scene texture covers (all of it when egui
+        // draws the texture, so it shows before the first frame too).
+        let background = Color32::from_rgb(18, 18, 24);
+        if let Some(texture) = scene.texture {
+            painter.rect_filled(full, 0.0, background);
+            let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+            painter.image(texture, strip, uv, Color32::WHITE);
+        } else {
+            painter.rect_filled(
+                Rect::from_min_max(Pos2::new(rect.max.x, full.min.y), full.max),
+                0.0,
+                background,
+            );
+            if strip.max.y < full.max.y {
+                painter.rect_filled(
+                    Rect::from_min_max(
+                        Pos2::new(full.min.x, strip.max.y),
+                        Pos2::new(rect.max.x, full.max.y),
+                    ),
+                    0.0,
+                    background,
+                );
+            }
+        }
+        if let Some(scale) = scene.scale {
+            let bar = Rect::from_min_max(Pos2::new(rect.max.x, full.min.y), full.max);
+            colorbar(
+                &painter,
+                bar,
+                &scale,
+                self.coloring.palette,
+                self.coloring.by.label(),
+            );
+        }
+        if self.config.dim == 1 {
+            self.draw_spacetime(
+                ui,
+                &painter,
+                Rect::from_min_max(Pos2::new(rect.min.x, strip.max.y + 4.0), rect.max),
+            );
+        }
+        if let Some(p) = &self.picked
+            && self.config.dim == 2
+            && let Some(at) = self.world_to_point(p.position, strip)
+        {
+            painter.circle_stroke(at, 8.0, Stroke::new(2.0, Color32::WHITE));
+        }
+
+        let size = [strip.width(), strip.height()];
+        if response.dragged() {
+            let d = response.drag_delta();
+            self.camera.drag([d.x, d.y], size);
+        }
+        if response.hovered() {
+            let scroll = ui.input(|i| i.smooth_scroll_delta.y);
+            if scroll != 0.0
+                && let Some(pos) = response.hover_pos()
+            {
+                let at = pos - strip.min;
+                self.camera.zoom((scroll * 0.004).exp(), [at.x, at.y], size);
+            }
+        }
+        if response.clicked()
+            && let (Some(pos), Some(frame)) = (response.interact_pointer_pos(), &self.frame)
+            && strip.contains(pos)
+        {
+            let at = pos - strip.min;
+            let snapshot = &frame.snapshot;
+            self.picked = self
+                .camera
+                .pick(snapshot, [at.x, at.y], size)
+                .map(|i| Picked {
+                    time: snapshot.time,
+                    position: snapshot.positions[i],
+                    mass: snapshot.masses[i],
+                    diameter: snapshot.diameters[i],
+                    velocity: snapshot.velocities[i],
+                });
+        }
+    }
+
+    /// Where a 2D world point lies on the scene, inverting the camera around the strip's centre.
+    fn world_to_point(&self, p: [f32; 3], strip: Rect) -> Option<Pos2> {
+        let c = &self.camera.camera2d;
+        let px = (2.0 * c.half_size[0] / strip.width()).max(2.0 * c.half_size[1] / strip.height());
+        let at = Pos2::new(
+            strip.center().x + (p[0] - c.center[0]) / px,
+            strip.center().y - (p[1] - c.center[1]) / px,
+        );
+        strip.contains(at).then_some(at)
+    }
+
+    fn draw_spacetime(&mut self, ui: &egui::Ui, painter: &egui::Painter, area: Rect) {
+        let st = &mut self.spacetime;
+        if st.rows.is_empty() || area.height() < 8.0 {
+            return;
+        }
+        if st.dirty {
+            let width = st.width as usize;
+            let mut pixels = Vec::with_capacity(width * st.rows.len() * 4);
+            for (_, row) in &st.rows {
+                pixels.extend_from_slice(row);
+            }
+            let image = egui::ColorImage::from_rgba_unmultiplied([width, st.rows.len()], &pixels);
+            match &mut st.texture {
+                Some(t) => t.set(image, egui::TextureOptions::NEAREST),
+                None => {
+                    st.texture = Some(ui.ctx().load_texture(
+                        "spacetime",
+                        image,
+                        egui::TextureOptions::NEAREST,
+                    ))
+                }
+            }
+            st.dirty = false;
+        }
+        let Some(texture) = &st.texture else { return };
+        let rows = st.rows.len() as f32;
+        let height = area.height().min(rows.max(area.height() * 0.25));
+        let target = Rect::from_min_size(area.min, Vec2::new(area.width(), height));
+        let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
+        painter.image(texture.id(), target, uv, Color32::WHITE);
+        let font = egui::FontId::monospace(11.0);
+        let ink = Color32::from_gray(220);
+        if let (Some((t0, _)), Some((t1, _))) = (st.rows.front(), st.rows.back()) {
+            painter.text(
+                target.left_top() + Vec2::new(4.0, 2.0),
+                egui::Align2::LEFT_TOP,
+                format!("t = {t0:.4}"),
+                font.clone(),
+                ink,
+            );
+            painter.text(
+                target.left_bottom() + Vec2::new(4.0, -2.0),
+                egui::Align2::LEFT_BOTTOM,
+                format!("t = {t1:.4} ↓ time"),
+                font,
+                ink,
+            );
+        }
+    }
+}
+
+fn text_field(ui: &mut egui::Ui, text: &mut String, bad: bool) {
+    let mut edit = egui::TextEdit::singleline(text).desired_width(110.0);
+    if bad {
+        edit = edit.text_color(ERROR_COLOR);
+    }
+    let response = ui.add(edit);
+    if bad {
+        ui.painter().rect_stroke(
+            response.rect,
+            2.0,
+            Stroke::new(1.5, ERROR_COLOR),
+            egui::StrokeKind::Outside,
+        );
+    }
+}
+
+fn round_sig(x: f64, digits: i32) -> f64 {
+    if x == 0.0 || !x.is_finite() {
+        return x;
+    }
+    let scale = 10f64.powi(digits - 1 - x.abs().log10().floor() as i32);
+    (x * scale).round() / scale
+}
+
+/// Decade marks and the minor marks at log10(2..9) inside the visible range: log axes for data
+/// plotted as log10 (egui_plot has no logarithmic axes).
+fn log_grid(input: GridInput) -> Vec<GridMark> {
+    let (lo, hi) = input.bounds;
+    if !(lo.is_finite() && hi.is_finite()) || hi - lo > 60.0 {
+        return Vec::new();
+    }
+    let mut marks = Vec::new();
+    for k in lo.floor() as i64..=hi.ceil() as i64 {
+        for m in 1..=9 {
+            let value = k as f64 + (m as f64).log10();
+            if (lo..=hi).contains(&value) {
+                let step_size = if m == 1 { 1.0 } else { 0.1 };
+                marks.push(GridMark { value, step_size });
+            }
+        }
+    }
+    marks
+}
+
+/// Labels decades as 1e{k} and leaves the minor marks unlabelled.
+fn log_axis<'a>(label: &str) -> AxisHints<'a> {
+    AxisHints::new_x()
+        .label(label.to_string())
+        .formatter(|mark, _| decade_label(mark.value))
+        .label_spacing(28.0..=40.0)
+}
+
+fn decade_label(value: f64) -> String {
+    let k = value.round();
+    if (value - k).abs() < 1e-9 {
+        format!("1e{}", k as i64)
+    } else {
+        String::new()
+    }
+}
+
+fn legend(corner: Corner) -> Legend {
+    Legend::default()
+        .position(corner)
+        .text_style(egui::TextStyle::Small)
+        .background_alpha(0.6)
+}
+
+fn log_plot<'a>(id: &str, y_label: &str, height: f32, corner: Corner) -> Plot<'a> {
+    Plot::new(id.to_string())
+        .height(height)
+        .legend(legend(corner))
+        .x_grid_spacer(log_grid)
+        .y_grid_spacer(log_grid)
+        .custom_x_axes(vec![log_axis("t")])
+        .custom_y_axes(vec![
+            AxisHints::new_y()
+                .label(y_label.to_string())
+                .formatter(|mark, _| decade_label(mark.value))
+                .label_spacing(14.0..=20.0),
+        ])
+        .show_background(false)
+        .allow_drag(false)
+        .allow_zoom(false)
+        .allow_scroll(false)
+}
+
+fn dashed_guide(points: Vec<[f64; 2]>, name: String) -> Line<'static> {
+    Line::new(name, PlotPoints::new(points))
+        .color(GUIDE_COLOR)
+        .style(LineStyle::dashed_dense())
+}
+
+/// A vertical colour bar with five labelled ticks, minimum at the bottom.
+fn colorbar(
+    painter: &egui::Painter,
+    rect: Rect,
+    scale: &ColorScale,
+    palette: Palette,
+    title: &str,
+) {
+    let ink = Color32::from_gray(225);
+    let font = egui::FontId::proportional(12.0);
+    let bar = Rect::from_min_max(
+        Pos2::new(rect.min.x + 8.0, rect.min.y + 28.0),
+        Pos2::new(rect.min.x + 22.0, rect.max.y - 14.0),
+    );
+    if bar.height() < 40.0 {
+        return;
+    }
+    painter.text(
+        Pos2::new(rect.min.x + 6.0, rect.min.y + 8.0),
+        egui::Align2::LEFT_TOP,
+        title,
+        font.clone(),
+        ink,
+    );
+    let mut mesh = egui::Mesh::default();
+    let steps = 64;
+    for k in 0..=steps {
+        let f = k as f64 / steps as f64;
+        let [r, g, b] = palette.eval(f);
+        let y = bar.max.y - f as f32 * bar.height();
+        let c = Color32::from_rgb(r, g, b);
+        mesh.colored_vertex(Pos2::new(bar.min.x, y), c);
+        mesh.colored_vertex(Pos2::new(bar.max.x, y), c);
+        if k > 0 {
+            let i = 2 * k as u32;
+            mesh.add_triangle(i - 2, i - 1, i);
+            mesh.add_triangle(i - 1, i + 1, i);
+        }
+    }
+    painter.add(egui::Shape::mesh(mesh));
+    for k in 0..=4 {
+        let f = k as f64 / 4.0;
+        let value = if scale.log {
+            10f64.powf(scale.min.log10() + f * (scale.max.log10() - scale.min.log10()))
+        } else {
+            scale.min + f * (scale.max - scale.min)
+        };
+        let y = bar.max.y - f as f32 * bar.height();
+        painter.line_segment(
+            [Pos2::new(bar.max.x, y), Pos2::new(bar.max.x + 4.0, y)],
+            Stroke::new(1.0, ink),
+        );
+        painter.text(
+            Pos2::new(bar.max.x + 6.0, y),
+            egui::Align2::LEFT_CENTER,
+            format_tick(value),
+            font.clone(),
+            ink,
+        );
+    }
+}
+
+fn format_tick(v: f64) -> String {
+    let a = v.abs();
+    if a != 0.0 && !(0.01..10_000.0).contains(&a) {
+        format!("{v:.1e}")
+    } else if a >= 100.0 {
+        format!("{v:.0}")
+    } else {
+        format!("{v:.3}")
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    use crate::sim::CollapseGuard;
+
+    fn form() -> Form {
+        Form::from_config(
+            &SimConfig::new(
+                Model::Ggm,
+                2,
+                0.3,
+                crate::sim::SystemSize::Particles(1000),
+                0.8,
+                CollapseGuard::default(),
+                1,
+                VelocityDistribution::Gaussian,
+            )
+            .unwrap(),
+            false,
+        )
+    }
+
+    #[test]
+    fn a_valid_form_gives_its_config() {
+        let c = form().validate(0.0).unwrap();
+        assert_eq!((c.n, c.dim, c.e), (1000, 2, 0.8));
+    }
+
+    #[test]
+    fn invalid_values_are_refused_with_the_engines_reason_and_their_field() {
+        let mut f = form();
+        f.phi = "1.5".into();
+        let (message, field) = f.validate(0.0).unwrap_err();
+        assert!(message.contains("--phi 1.5"), "{message}");
+        assert_eq!(field, Some(Field::Phi));
+        let mut f = form();
+        f.e = "abc".into();
+        assert_eq!(f.validate(0.0).unwrap_err().1, Some(Field::E));
+        let mut f = form();
+        f.size = "1".into();
+        assert_eq!(f.validate(0.0).unwrap_err().1, Some(Field::Size));
+        let mut f = form();
+        f.e = "1.2".into();
+        assert_eq!(f.validate(0.0).unwrap_err().1, Some(Field::E));
+    }
+
+    #[test]
+    fn log_grid_marks_decades_and_minor_ticks_inside_the_range() {
+        let marks = log_grid(GridInput {
+            bounds: (-0.5, 1.2),
+            base_step_size: 0.01,
+        });
+        assert!(marks.iter().all(|m| (-0.5..=1.2).contains(&m.value)));
+        let decades: Vec<f64> = marks
+            .iter()
+            .filter(|m| m.step_size == 1.0)
+            .map(|m| m.value)
+            .collect();
+        assert_eq!(decades, vec![0.0, 1.0]);
+        assert_eq!(decade_label(1.0), "1e1");
+        assert_eq!(decade_label(2f64.log10()), "");
+    }
+}

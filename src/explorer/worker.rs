@@ -1,0 +1,540 @@
+//! The simulation thread: runs the engine, streams frames to the window and takes commands back.
+//!
+//! Frames (a snapshot with its counters) go through a [triple buffer](super::channel), so the
+//! simulation never waits for the window and the window always gets the newest frame. Reports
+//! that must not be lost (time-series samples, a run's start and end) go through an unbounded
+//! channel, and commands come back through another, both in order. Work is done in batches of
+//! a few milliseconds of wall time, so that a command is picked up promptly whatever the system
+//! does; dropping the [`Worker`] (or [`Worker::shutdown`]) ends the thread.
+
+use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, TryRecvError};
+use std::thread::JoinHandle;
+use std::time::{Duration, Instant};
+
+use super::channel::{Publisher, Subscriber, triple_buffer};
+use crate::observe::{self, ClusterDefinition, Row};
+use crate::sim::{AnySimulation, Counters, Measurements, SimConfig};
+use crate::snapshot::Snapshot;
+
+/// How fast simulated time runs.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub enum Speed {
+    /// As fast as the engine goes.
+    FlatOut,
+    /// This much simulated time per wall-clock second (the engine may fall behind).
+    Rate(f64),
+}
+
+/// What the window asks of the simulation.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Command {
+    Run,
+    Pause,
+    /// Advance by this much simulated time (flat out), then pause.
+    Step(f64),
+    SetSpeed(Speed),
+    /// Pause when simulated time reaches this (a preset's t-end), or never.
+    PauseAt(Option<f64>),
+    /// Start again from t = 0 with this system (the same one for a plain reset).
+    Reset(Box<SimConfig>),
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub enum RunState {
+    Running,
+    Paused,
+    /// The run cannot go on (finite-size limit, collapse, failed set-up); only a reset helps.
+    Stopped(String),
+}
+
+/// The state of the simulation at one instant, for drawing.
+#[derive(Clone, Debug)]
+pub struct Frame {
+    /// Which run this belongs to: 0 for the first, one more after each reset.
+    pub run: u64,
+    pub snapshot: Snapshot,
+    pub measurements: Measurements,
+    pub counters: Counters,
+    /// Collisions per wall-clock second, over the last half second or so.
+    pub collision_rate: f64,
+    pub state: RunState,
+}
+
+/// Messages that must all arrive, in order.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Report {
+    /// A run has been set up (first, or after a reset) and stands at t = 0.
+    Started { run: u64, config: SimConfig },
+    /// A time-series row. `scheduled` rows lie on the log-spaced schedule of `clump run`
+    /// (t = 0 and `samples_per_decade` per decade from `t_first`); the others are taken every
+    /// `live_sample_interval` of wall time so that plots move between scheduled samples.
+    Sample { run: u64, row: Row, scheduled: bool },
+    /// The run cannot go on, with the reason.
+    Stopped { run: u64, reason: String },
+}
+
+#[derive(Clone, Debug, PartialEq)]
+pub struct WorkerOptions {
+    pub speed: Speed,
+    /// Run at once, or wait for [`Command::Run`].
+    pub start_running: bool,
+    pub samples_per_decade: u32,
+    pub t_first: f64,
+    /// At most one frame per this much wall time while running.
+    pub frame_interval: Duration,
+    pub live_sample_interval: Duration,
+    /// Wall time one batch of events should take: the latency of commands.
+    pub batch: Duration,
+}
+
+impl Default for WorkerOptions {
+    fn default() -> Self {
+        Self {
+            speed: Speed::FlatOut,
+            start_running: true,
+            samples_per_decade: 30,
+            t_first: 0.01,
+            frame_interval: Duration::from_millis(16),
+            live_sample_interval: Duration::from_millis(250),
+            batch: Duration::from_millis(5),
+        }
+    }
+}
+
+/// The window's handle on the simulation thread.
+pub struct Worker {
+    commands: Option<Sender<Command>>,
+    frames: Subscriber<Frame>,
+    reports: Receiver<Report>,
+    thread: Option<JoinHandle<()>>,
+}
+
+impl Worker {
+    /// Starts the thread, which sets up `config` and then runs (or waits) as `options` say.
+    pub fn spawn(config: SimConfig, options: WorkerOptions) -> std::io::Result<Self> {
+        let (command_tx, command_rx) = mpsc::channel();
+        let (report_tx, report_rx) = mpsc::channel();
+        let (publisher, subscriber) = triple_buffer();
+        let thread = std::thread::Builder::new()
+            .name("clump simulation".into())
+            .spawn(move || {
+                let mut looper = Looper {
+                    options,
+                    commands: command_rx,
+                    reports: report_tx,
+                    frames: publisher,
+                    run: 0,
+                    session: None,
+                    state: RunState::Paused,
+                    step_until: None,
+                    pause_at: None,
+                    pace: Pace::new(),
+                    last_frame: None,
+                    last_live_sample: Instant::now(),
+                    rate: RateMeter::new(),
+                };
+                looper.main(config);
+            })?;
+        Ok(Self {
+            commands: Some(command_tx),
+            frames: subscriber,
+            reports: report_rx,
+            thread: Some(thread),
+        })
+    }
+
+    /// Sends a command; returns false if the thread has gone (it then panicked).
+    pub fn send(&self, command: Command) -> bool {
+        self.commands
+            .as_ref()
+            .is_some_and(|tx| tx.send(command).is_ok())
+    }
+
+    /// The newest frame since the last call, if any.
+    pub fn latest(&mut self) -> Option<Frame> {
+        self.frames.take()
+    }
+
+    /// Reports that arrived since the last call, in order.
+    pub fn reports(&self) -> impl Iterator<Item = Report> + '_ {
+        self.reports.try_iter()
+    }
+
+    /// Blocks until the next report, for tests and scripted use.
+    pub fn wait_report(&self, timeout: Duration) -> Option<Report> {
+        self.reports.recv_timeout(timeout).ok()
+    }
+
+    /// Ends the thread and waits for it: it notices within one batch of events (or once a set-up
+    /// in progress is done). Returns false if the thread had panicked.
+    pub fn shutdown(mut self) -> bool {
+        self.stop()
+    }
+
+    fn stop(&mut self) -> bool {
+        self.commands = None;
+        self.thread.take().is_none_or(|t| t.join().is_ok())
+    }
+}
+
+impl Drop for Worker {
+    fn drop(&mut self) {
+        self.stop();
+    }
+}
+
+/// A run in progress.
+struct Session {
+    sim: AnySimulation,
+    config: SimConfig,
+    clusters: ClusterDefinition,
+    initial_energy: f64,
+    /// Index of the next scheduled sample: -1 for t = 0, then k for t_first · 10^(k / per_decade).
+    next_sample: i64,
+}
+
+/// Simulated time per batch, adapted so that a batch takes about the wall time wanted.
+struct Pace {
+    dt: f64,
+    /// For [`Speed::Rate`]: simulated time `sim` was due at wall time `wall`.
+    anchor: Option<(Instant, f64)>,
+}
+
+impl Pace {
+    fn new() -> Self {
+        Self {
+            dt: 1e-3,
+            anchor: None,
+        }
+    }
+
+    /// Grows or shrinks `dt` after a batch that ran the full `dt` in `took`.
+    fn adapt(&mut self, took: Duration, wanted: Duration) {
+        if took < wanted / 2 {
+            self.dt *= 2.0;
+        } else if took > wanted * 2 {
+            self.dt /= 2.0;
+        }
+        self.dt = self.dt.clamp(1e-9, 1e9);
+    }
+}
+
+/// Collisions per wall second over a sliding window of about half a second.
+struct RateMeter {
+    since: Instant,
+    collisions: u64,
+    rate: f64,
+}
+
+impl RateMeter {
+    fn new() -> Self {
+        Self {
+            since: Instant::now(),
+            collisions: 0,
+            rate: 0.0,
+        }
+    }
+
+    fn restart(&mut self, collisions: u64) {
+        self.since = Instant::now();
+        self.collisions = collisions;
+    }
+
+    fn update(&mut self, collisions: u64) {
+        let elapsed = self.since.elapsed();
+        if elapsed >= Duration::from_millis(500) {
+            self.rate = collisions.saturating_sub(self.collisions) as f64 / elapsed.as_secs_f64();
+            self.restart(collisions);
+        }
+    }
+}
+
+struct Looper {
+    options: WorkerOptions,
+    commands: Receiver<Command>,
+    reports: Sender<Report>,
+    frames: Publisher<Frame>,
+    run: u64,
+    session: Option<Session>,
+    state: RunState,
+    /// While stepping: the time to stop at.
+    step_until: Option<f64>,
+    pause_at: Option<f64>,
+    pace: Pace,
+    last_frame: Option<Instant>,
+    last_live_sample: Instant,
+    rate: RateMeter,
+}
+
+impl Looper {
+    fn main(&mut self, config: SimConfig) {
+        self.reset(config, self.options.start_running);
+        loop {
+            // Take every command that is waiting; the window has gone when the channel is closed.
+            loop {
+                match self.commands.try_recv() {
+                    Ok(command) => self.apply(command),
+                    Err(TryRecvError::Empty) => break,
+                    Err(TryRecvError::Disconnected) => return,
+                }
+            }
+            let busy = self.session.is_some()
+                && (self.state == RunState::Running || self.step_until.is_some());
+            if !busy {
+                // Nothing to do until told otherwise.
+                match self.commands.recv() {
+                    Ok(command) => self.apply(command),
+                    Err(_) => return,
+                }
+                continue;
+            }
+            if let Some(wait) = self.batch() {
+                match self.commands.recv_timeout(wait) {
+                    Ok(command) => self.apply(command),
+                    Err(RecvTimeoutError::Timeout) => {}
+                    Err(RecvTimeoutError::Disconnected) => return,
+                }
+            }
+        }
+    }
+
+    fn apply(&mut self, command: Command) {
+        match command {
+            Command::Run => {
+                if self.state == RunState::Paused {
+                    self.state = RunState::Running;
+                    self.step_until = None;
+                    self.resume_clocks();
+                    self.publish();
+                }
+            }
+            Command::Pause => {
+                if self.state == RunState::Running || self.step_until.is_some() {
+                    self.state = RunState::Paused;
+                    self.step_until = None;
+                    self.publish();
+                }
+            }
+            Command::Step(dt) => {
+                if let (Some(session), RunState::Paused | RunState::Running) =
+                    (&self.session, &self.state)
+                    && dt > 0.0
+                    && dt.is_finite()
+                {
+                    let from = self.step_until.unwrap_or(session.sim.time());
+                    self.step_until = Some(from + dt);
+                    self.state = RunState::Paused;
+                    self.resume_clocks();
+                }
+            }
+            Command::PauseAt(t) => self.pause_at = t,
+            Command::SetSpeed(speed) => {
+                self.options.speed = speed;
+                self.pace.anchor = None;
+            }
+            Command::Reset(config) => {
+                let running = self.state == RunState::Running;
+                self.run += 1;
+                self.reset(*config, running);
+            }
+        }
+    }
+
+    fn resume_clocks(&mut self) {
+        self.pace.anchor = None;
+        if let Some(s) = &self.session {
+            self.rate.restart(s.sim.counters().collisions);
+        }
+    }
+
+    /// Sets up `config` as a new run at t = 0 and samples it there.
+    fn reset(&mut self, config: SimConfig, running: bool) {
+        self.step_until = None;
+        self.pace = Pace::new();
+        match AnySimulation::new(&config) {
+            Ok(sim) => {
+                let initial_energy = sim.measure().kinetic_energy;
+                self.session = Some(Session {
+                    clusters: ClusterDefinition::paper(config.dim),
+                    sim,
+                    config: config.clone(),
+                    initial_energy,
+                    next_sample: -1,
+                });
+                self.state = if running {
+                    RunState::Running
+                } else {
+                    RunState::Paused
+                };
+                self.send(Report::Started {
+                    run: self.run,
+                    config,
+                });
+                self.sample_due();
+                self.resume_clocks();
+            }
+            Err(e) => {
+                self.session = None;
+                self.stop(format!("the system could not be set up: {e}"));
+            }
+        }
+        self.publish();
+    }
+
+    fn stop(&mut self, reason: String) {
+        self.step_until = None;
+        self.state = RunState::Stopped(reason.clone());
+        self.send(Report::Stopped {
+            run: self.run,
+            reason,
+        });
+    }
+
+    fn send(&self, report: Report) {
+        // The window may be gone already; then the thread ends at the next command check.
+        let _ = self.reports.send(report);
+    }
+
+    /// Runs one batch of events; returns how long to wait before the next (pacing a rate).
+    fn batch(&mut self) -> Option<Duration> {
+        let Some(session) = &mut self.session else {
+            return None;
+        };
+        let now = Instant::now();
+        let t = session.sim.time();
+        let mut end = t + self.pace.dt;
+        let mut full_batch = true;
+        let mut limit = |bound: f64| {
+            if bound < end {
+                end = bound;
+                full_batch = false;
+            }
+        };
+        limit(scheduled_time(session.next_sample, &self.options));
+        let pause_at = self.pause_at.filter(|&p| p > t);
+        if let Some(p) = pause_at {
+            limit(p);
+        }
+        if let Some(until) = self.step_until {
+            limit(until);
+        } else if let Speed::Rate(rate) = self.options.speed {
+            let (wall, sim) = *self.pace.anchor.get_or_insert((now, t));
+            let mut due = sim + rate * now.duration_since(wall).as_secs_f64();
+            // More than a quarter second behind: stay that far behind rather than race to
+            // catch up, so that a slow stretch does not turn into a burst afterwards.
+            if due - t > rate * 0.25 {
+                due = t + rate * 0.25;
+                self.pace.anchor = Some((now, due));
+            }
+            if due <= t {
+                return Some(self.options.frame_interval.min(self.options.batch));
+            }
+            limit(due);
+        }
+        let result = session.sim.advance_to(end);
+        if full_batch {
+            self.pace.adapt(now.elapsed(), self.options.batch);
+        }
+        if let Err(e) = result {
+            self.sample_live();
+            self.stop(e.to_string());
+            self.publish();
+            return None;
+        }
+        let (now_t, collisions) = (session.sim.time(), session.sim.counters().collisions);
+        self.sample_due();
+        self.rate.update(collisions);
+        let stepped = self.step_until.is_some_and(|until| now_t >= until);
+        let reached = pause_at.is_some_and(|p| now_t >= p);
+        if stepped || reached {
+            self.step_until = None;
+            if reached {
+                self.state = RunState::Paused;
+            }
+            self.sample_live();
+            self.publish();
+            return None;
+        }
+        if self.last_live_sample.elapsed() >= self.options.live_sample_interval {
+            self.sample_live();
+        }
+        if self
+            .last_frame
+            .is_none_or(|at| at.elapsed() >= self.options.frame_interval)
+        {
+            self.publish();
+        }
+        None
+    }
+
+    /// Takes the scheduled samples whose time has come (the clock stands exactly on one after a
+    /// batch that was cut there).
+    fn sample_due(&mut self) {
+        let Some(session) = &mut self.session else {
+            return;
+        };
+        while scheduled_time(session.next_sample, &self.options) <= session.sim.time() {
+            let row = observe::measure(
+                &session.sim,
+                session.config.model,
+                &session.clusters,
+                session.initial_energy,
+            );
+            session.next_sample += 1;
+            let report = Report::Sample {
+                run: self.run,
+                row,
+                scheduled: true,
+            };
+            // The window may be gone; the thread then ends at the next command check.
+            let _ = self.reports.send(report);
+        }
+    }
+
+    /// A sample at the current time, off the schedule.
+    fn sample_live(&mut self) {
+        self.last_live_sample = Instant::now();
+        let Some(session) = &self.session else { return };
+        if session.sim.time() <= 0.0 {
+            return;
+        }
+        let row = observe::measure(
+            &session.sim,
+            session.config.model,
+            &session.clusters,
+            session.initial_energy,
+        );
+        self.send(Report::Sample {
+            run: self.run,
+            row,
+            scheduled: false,
+        });
+    }
+
+    fn publish(&mut self) {
+        self.last_frame = Some(Instant::now());
+        let Some(session) = &self.session else {
+            return;
+        };
+        let running = self.state == RunState::Running || self.step_until.is_some();
+        let frame = Frame {
+            run: self.run,
+            snapshot: session.sim.snapshot(),
+            measurements: session.sim.measure(),
+            counters: session.sim.counters(),
+            collision_rate: if running { self.rate.rate } else { 0.0 },
+            state: self.state.clone(),
+        };
+        self.frames.publish(frame);
+    }
+}
+
+/// The time of scheduled sample `k` (see [`Session::next_sample`]), as `observe::log_schedule`
+/// computes it.
+fn scheduled_time(k: i64, options: &WorkerOptions) -> f64 {
+    if k < 0 {
+        0.0
+    } else {
+        options.t_first * 10f64.powf(k as f64 / options.samples_per_decade as f64)
+    }
+}

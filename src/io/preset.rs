@@ -1,0 +1,287 @@
+//! Single-system presets: TOML files whose keys are the model flags of `clump run`.
+//!
+//! ```toml
+//! description = "Fig. 1: 2D ballistic aggregation, φ = 0.08, L = 512"
+//! model = "bam"          # bam | ggm                       (required)
+//! dim = 2                # 1 | 2 | 3                       (required)
+//! phi = 0.08             # packing fraction                (required)
+//! box = 512              # box side L; or n = particles    (exactly one)
+//! e = 0.8                # restitution (ggm)
+//! seed = 1
+//! tc = 1e-5              # collapse guard
+//! elastic-below = 0.0    # collapse guard
+//! velocities = "gaussian"  # or "uniform"
+//! t-end = 10000          # how long the system is meant to run
+//! color-by = "mass"      # the explorer's colouring: mass | diameter | speed | density
+//! name = "fig1"          # defaults to the file name without .toml
+//! ```
+//!
+//! Keys left out take the command line's defaults. The built-in presets
+//! (`assets/presets/*.toml`) are compiled into the binary, so it works from any directory; any
+//! other file is read from its path.
+
+use std::path::Path;
+
+use serde::Deserialize;
+
+use crate::cli::ModelArgs;
+use crate::sim::{Model, SimConfig, VelocityDistribution};
+
+/// The keys a preset may have, in the order of the documentation above.
+pub const KEYS: &[&str] = &[
+    "description",
+    "model",
+    "dim",
+    "phi",
+    "box",
+    "n",
+    "e",
+    "seed",
+    "tc",
+    "elastic-below",
+    "velocities",
+    "t-end",
+    "color-by",
+    "name",
+];
+
+/// The presets compiled into the binary: name and TOML text.
+pub const BUILTIN: &[(&str, &str)] = &[
+    (
+        "clustering",
+        include_str!("../../assets/presets/clustering.toml"),
+    ),
+    ("fig1", include_str!("../../assets/presets/fig1.toml")),
+    ("fig6", include_str!("../../assets/presets/fig6.toml")),
+    ("fig10", include_str!("../../assets/presets/fig10.toml")),
+    ("ggm-1d", include_str!("../../assets/presets/ggm-1d.toml")),
+    ("ggm-2d", include_str!("../../assets/presets/ggm-2d.toml")),
+    ("maxwell", include_str!("../../assets/presets/maxwell.toml")),
+    ("haff", include_str!("../../assets/presets/haff.toml")),
+    (
+        "aggregation-1d",
+        include_str!("../../assets/presets/aggregation-1d.toml"),
+    ),
+    (
+        "aggregation-2d",
+        include_str!("../../assets/presets/aggregation-2d.toml"),
+    ),
+    (
+        "aggregation-3d",
+        include_str!("../../assets/presets/aggregation-3d.toml"),
+    ),
+];
+
+/// The quantity the explorer colours particles by.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PresetColor {
+    Mass,
+    Diameter,
+    Speed,
+    Density,
+}
+
+#[derive(Clone, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields, rename_all = "kebab-case")]
+pub struct Preset {
+    #[serde(default)]
+    pub name: String,
+    pub description: String,
+    pub model: Model,
+    pub dim: usize,
+    pub phi: f64,
+    pub n: Option<usize>,
+    #[serde(rename = "box")]
+    pub box_len: Option<f64>,
+    pub e: Option<f64>,
+    pub seed: Option<u64>,
+    pub tc: Option<f64>,
+    pub elastic_below: Option<f64>,
+    pub velocities: Option<VelocityDistribution>,
+    pub t_end: Option<f64>,
+    pub color_by: Option<PresetColor>,
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum PresetError {
+    #[error(
+        "there is no preset `{0}`: give one of {list} or the path of a .toml file",
+        list = builtin_names().collect::<Vec<_>>().join(", ")
+    )]
+    Unknown(String),
+    #[error("cannot read the preset {path}: {source}")]
+    Read {
+        path: String,
+        source: std::io::Error,
+    },
+    #[error("the preset {origin} has an unknown key `{key}`; the allowed keys are {allowed}", allowed = KEYS.join(", "))]
+    UnknownKey { origin: String, key: String },
+    #[error("the preset {origin} is not valid TOML at line {line}: {message}")]
+    Syntax {
+        origin: String,
+        line: usize,
+        message: String,
+    },
+    #[error("the preset {origin}: {message}")]
+    Invalid { origin: String, message: String },
+}
+
+pub fn builtin_names() -> impl Iterator<Item = &'static str> {
+    BUILTIN.iter().map(|(name, _)| *name)
+}
+
+impl Preset {
+    /// A built-in preset by name, else a file by path.
+    pub fn load(name_or_path: &str) -> Result<Self, PresetError> {
+        if let Some((name, text)) = BUILTIN.iter().find(|(name, _)| *name == name_or_path) {
+            return Self::parse(text, &format!("assets/presets/{name}.toml"));
+        }
+        let path = Path::new(name_or_path);
+        if !path.exists() {
+            return Err(PresetError::Unknown(name_or_path.to_string()));
+        }
+        let text = std::fs::read_to_string(path).map_err(|source| PresetError::Read {
+            path: name_or_path.to_string(),
+            source,
+        })?;
+        Self::parse(&text, name_or_path)
+    }
+
+    /// Parses `text`; `origin` names it in errors (a path) and gives the default name.
+    pub fn parse(text: &str, origin: &str) -> Result<Self, PresetError> {
+        let line_of = |span: Option<std::ops::Range<usize>>| {
+            span.map_or(1, |s| {
+                text[..s.start.min(text.len())].lines().count().max(1)
+            })
+        };
+        // Unknown keys are checked first so that the message can list the allowed ones, rather
+        // than serde's "expected one of" with the Rust field names.
+        let table: toml::Table = toml::from_str(text).map_err(|e| PresetError::Syntax {
+            origin: origin.to_string(),
+            line: line_of(e.span()),
+            message: e.message().to_string(),
+        })?;
+        if let Some(key) = table.keys().find(|k| !KEYS.contains(&k.as_str())) {
+            return Err(PresetError::UnknownKey {
+                origin: origin.to_string(),
+                key: key.clone(),
+            });
+        }
+        let mut preset: Preset = toml::from_str(text).map_err(|e| PresetError::Invalid {
+            origin: origin.to_string(),
+            message: format!("{} (line {})", e.message(), line_of(e.span())),
+        })?;
+        if preset.name.is_empty() {
+            preset.name = Path::new(origin)
+                .file_stem()
+                .map_or_else(|| origin.to_string(), |s| s.to_string_lossy().into_owned());
+        }
+        preset.config().map_err(|e| PresetError::Invalid {
+            origin: origin.to_string(),
+            message: e.to_string(),
+        })?;
+        Ok(preset)
+    }
+
+    /// The preset as command-line flags; keys left out take the flags' defaults.
+    pub fn model_args(&self) -> ModelArgs {
+        let defaults = flag_defaults();
+        ModelArgs {
+            model: Some(self.model),
+            dim: Some(self.dim),
+            phi: Some(self.phi),
+            n: self.n,
+            box_len: self.box_len,
+            e: self.e.unwrap_or(defaults.e),
+            seed: self.seed.unwrap_or(defaults.seed),
+            tc: self.tc.unwrap_or(defaults.tc),
+            elastic_below: self.elastic_below.unwrap_or(defaults.elastic_below),
+            velocities: self.velocities.unwrap_or(defaults.velocities),
+        }
+    }
+
+    /// The validated system (errors name the flag, which is also the key).
+    pub fn config(&self) -> anyhow::Result<SimConfig> {
+        self.model_args().to_config()
+    }
+}
+
+/// `ModelArgs` as clap fills it with no flags given: the defaults live in one place, the flags.
+pub fn flag_defaults() -> ModelArgs {
+    use clap::{Args, FromArgMatches};
+    let command = ModelArgs::augment_args(clap::Command::new("preset"));
+    command
+        .try_get_matches_from(["preset"])
+        .and_then(|m| ModelArgs::from_arg_matches(&m))
+        .expect("every model flag is optional or has a default")
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_builtin_preset_is_valid() {
+        for (name, _) in BUILTIN {
+            let preset = Preset::load(name).unwrap_or_else(|e| panic!("{e}"));
+            assert_eq!(preset.name, *name);
+            assert!(!preset.description.is_empty());
+        }
+    }
+
+    #[test]
+    fn the_paper_systems_have_the_papers_parameters() {
+        let fig1 = Preset::load("fig1").unwrap().config().unwrap();
+        assert_eq!((fig1.model, fig1.dim, fig1.box_len), (Model::Bam, 2, 512.0));
+        assert!((fig1.phi - 0.08).abs() < 1e-4);
+        let fig10 = Preset::load("fig10").unwrap().config().unwrap();
+        assert_eq!((fig10.model, fig10.dim, fig10.e), (Model::Ggm, 3, 0.8));
+        assert_eq!(fig10.box_len, 120.0);
+    }
+
+    #[test]
+    fn left_out_keys_take_the_flag_defaults() {
+        let p = Preset::parse(
+            "description = \"x\"\nmodel = \"ggm\"\ndim = 2\nphi = 0.3\nn = 100\n",
+            "x.toml",
+        )
+        .unwrap();
+        assert_eq!(p.name, "x");
+        let c = p.config().unwrap();
+        assert_eq!((c.e, c.seed), (0.8, 1));
+        assert_eq!(c.guard, crate::sim::CollapseGuard::default());
+    }
+
+    #[test]
+    fn an_unknown_key_is_named_with_the_allowed_ones() {
+        let text =
+            "description = \"x\"\nmodel = \"ggm\"\ndim = 2\nphi = 0.3\nn = 100\ncolour = 1\n";
+        let message = Preset::parse(text, "my.toml").unwrap_err().to_string();
+        assert!(message.contains("my.toml"), "{message}");
+        assert!(message.contains("`colour`"), "{message}");
+        assert!(message.contains("color-by"), "{message}");
+        assert!(!message.contains('\n'), "one sentence: {message}");
+    }
+
+    #[test]
+    fn bad_values_and_syntax_are_one_sentence_naming_the_file() {
+        let cases = [
+            "description = \"x\"\nmodel = \"gas\"\ndim = 2\nphi = 0.3\nn = 100\n",
+            "description = \"x\"\nmodel = \"ggm\"\ndim = 2\nphi = 1.3\nn = 100\n",
+            "description = \"x\"\nmodel = \"ggm\"\ndim = 2\nphi = 0.3\n",
+            "description = \"x\"\nmodel = \n",
+        ];
+        for text in cases {
+            let message = Preset::parse(text, "bad.toml").unwrap_err().to_string();
+            assert!(message.contains("bad.toml"), "{message}");
+            assert!(!message.contains('\n'), "one sentence: {message}");
+        }
+    }
+
+    #[test]
+    fn an_unknown_name_lists_the_builtin_ones() {
+        let message = Preset::load("no-such-preset").unwrap_err().to_string();
+        assert!(message.contains("fig1") && message.contains("clustering"));
+    }
+}
