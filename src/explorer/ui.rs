@@ -1301,6 +1301,96 @@ mod tests {
         assert_eq!(f.validate(0.0).unwrap_err().1, Some(Field::E));
     }
 
+    fn panels() -> Panels {
+        let preset = Preset::load("haff").unwrap();
+        let config = preset.config().unwrap();
+        Panels::new(&preset, config, true)
+    }
+
+    /// One egui pass of the panels with these input events, headless.
+    fn pass(ctx: &egui::Context, panels: &mut Panels, events: Vec<egui::Event>) -> Vec<Action> {
+        let input = egui::RawInput {
+            screen_rect: Some(Rect::from_min_size(Pos2::ZERO, Vec2::new(1280.0, 800.0))),
+            events,
+            ..Default::default()
+        };
+        let mut actions = Vec::new();
+        let mut output = ctx.run_ui(input, |ui| {
+            actions = panels.show(
+                ui,
+                SceneImage {
+                    texture: None,
+                    scale: None,
+                },
+            )
+        });
+        output.textures_delta.clear();
+        actions
+    }
+
+    fn key(key: Key) -> egui::Event {
+        egui::Event::Key {
+            key,
+            physical_key: None,
+            pressed: true,
+            repeat: false,
+            modifiers: egui::Modifiers::NONE,
+        }
+    }
+
+    #[test]
+    fn the_keys_pause_step_and_reset() {
+        let ctx = egui::Context::default();
+        let mut p = panels();
+        pass(&ctx, &mut p, vec![]);
+        assert_eq!(
+            pass(&ctx, &mut p, vec![key(Key::Space)]),
+            vec![Action::Send(Command::Pause)]
+        );
+        assert_eq!(
+            pass(&ctx, &mut p, vec![key(Key::Space)]),
+            vec![Action::Send(Command::Run)]
+        );
+        assert_eq!(
+            pass(&ctx, &mut p, vec![key(Key::S)]),
+            vec![Action::Send(Command::Step(1.0))]
+        );
+        let config = p.config.clone();
+        assert_eq!(
+            pass(&ctx, &mut p, vec![key(Key::R)]),
+            vec![Action::Send(Command::Reset(Box::new(config)))]
+        );
+        assert!(pass(&ctx, &mut p, vec![]).is_empty());
+    }
+
+    #[test]
+    fn frames_of_a_replaced_run_are_dropped() {
+        let mut p = panels();
+        let config = p.config.clone();
+        p.on_report(Report::Started { run: 3, config });
+        let frame = |run| Frame {
+            run,
+            snapshot: crate::snapshot::Snapshot::default(),
+            measurements: crate::sim::Measurements {
+                time: 0.0,
+                collisions: 0,
+                n_particles: 0,
+                kinetic_energy: 0.0,
+                temperature: 0.0,
+                v_rms: 0.0,
+                total_mass: 0.0,
+                virial: 0.0,
+            },
+            counters: Default::default(),
+            collision_rate: 0.0,
+            state: RunState::Running,
+        };
+        p.on_frame(frame(2));
+        assert!(p.frame().is_none());
+        p.on_frame(frame(3));
+        assert_eq!(p.frame().map(|f| f.run), Some(3));
+    }
+
     #[test]
     fn log_grid_marks_decades_and_minor_ticks_inside_the_range() {
         let marks = log_grid(GridInput {

@@ -131,6 +131,8 @@ impl Worker {
                     pace: Pace::new(),
                     last_frame: None,
                     last_live_sample: Instant::now(),
+                    publish_cost: Duration::ZERO,
+                    live_sample_cost: Duration::ZERO,
                     rate: RateMeter::new(),
                 };
                 looper.main(config);
@@ -263,6 +265,9 @@ struct Looper {
     pace: Pace,
     last_frame: Option<Instant>,
     last_live_sample: Instant,
+    /// Wall time the last frame and the last live sample took to make.
+    publish_cost: Duration,
+    live_sample_cost: Duration,
     rate: RateMeter,
 }
 
@@ -455,13 +460,17 @@ impl Looper {
             self.publish();
             return None;
         }
-        if self.last_live_sample.elapsed() >= self.options.live_sample_interval {
+        // Frames and live samples cost O(N) each; with many particles they come less often, so
+        // that they never take more than about a tenth of the simulation's time.
+        let live_every = self
+            .options
+            .live_sample_interval
+            .max(self.live_sample_cost * 10);
+        if self.last_live_sample.elapsed() >= live_every {
             self.sample_live();
         }
-        if self
-            .last_frame
-            .is_none_or(|at| at.elapsed() >= self.options.frame_interval)
-        {
+        let frame_every = self.options.frame_interval.max(self.publish_cost * 10);
+        if self.last_frame.is_none_or(|at| at.elapsed() >= frame_every) {
             self.publish();
         }
         None
@@ -493,7 +502,8 @@ impl Looper {
 
     /// A sample at the current time, off the schedule.
     fn sample_live(&mut self) {
-        self.last_live_sample = Instant::now();
+        let started = Instant::now();
+        self.last_live_sample = started;
         let Some(session) = &self.session else { return };
         if session.sim.time() <= 0.0 {
             return;
@@ -509,10 +519,12 @@ impl Looper {
             row,
             scheduled: false,
         });
+        self.live_sample_cost = started.elapsed();
     }
 
     fn publish(&mut self) {
-        self.last_frame = Some(Instant::now());
+        let started = Instant::now();
+        self.last_frame = Some(started);
         let Some(session) = &self.session else {
             return;
         };
@@ -526,6 +538,7 @@ impl Looper {
             state: self.state.clone(),
         };
         self.frames.publish(frame);
+        self.publish_cost = started.elapsed();
     }
 }
 
