@@ -34,7 +34,9 @@ pub struct ExploreArgs {
     pub model: ModelArgs,
     /// A built-in preset (clustering, fig1, fig6, fig10, ggm-1d, ggm-2d, maxwell, haff,
     /// aggregation-1d/2d/3d) or the path of a preset file; instead of the model flags
-    #[arg(long, conflicts_with_all = ["model", "dim", "phi", "n", "box_len", "e", "seed", "tc", "elastic_below", "velocities"])]
+    #[arg(long, conflicts_with_all = [
+        "model", "dim", "phi", "n", "box_len", "e", "seed", "tc", "elastic_below", "velocities",
+    ])]
     pub preset: Option<String>,
     /// Simulated time per wall-clock second (default: as fast as possible)
     #[arg(long)]
@@ -154,9 +156,10 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
     let event_loop = winit::event_loop::EventLoop::new()
         .map_err(|e| anyhow::anyhow!("cannot open the explorer window: {e}"))?;
 
-    let panels = ui::Panels::new(&preset, config.clone(), true);
+    let speed = args.speed.map_or(Speed::FlatOut, Speed::Rate);
+    let panels = ui::Panels::new(&preset, config.clone(), true, speed);
     let options = WorkerOptions {
-        speed: args.speed.map_or(Speed::FlatOut, Speed::Rate),
+        speed,
         ..WorkerOptions::default()
     };
     let worker = Worker::spawn(config, options)?;
@@ -173,8 +176,8 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
     if args.frames.is_some() {
         let fps = outcome.frames as f64 / outcome.seconds.max(1e-9);
         println!(
-            "explorer: {} frames in {:.2} s: {fps:.1} frames per second; {} particles in {}D on {}; \
-             simulation {:.3e} collisions/s",
+            "explorer: {} frames in {:.2} s: {fps:.1} frames per second; {} particles in {}D \
+             on {}; simulation {:.3e} collisions/s",
             outcome.frames,
             outcome.seconds,
             outcome.particles,

@@ -209,6 +209,21 @@ mod tests {
     }
 
     #[test]
+    fn the_csv_has_the_columns_of_clump_run() {
+        let mut h = History::default();
+        h.push(row(0.0, 1.0), true);
+        h.push(row(0.5, 0.7), false);
+        h.push(row(1.0, 0.5), true);
+        let path = std::env::temp_dir().join(format!("clump-series-{}.csv", std::process::id()));
+        h.write_csv(&path).unwrap();
+        let text = std::fs::read_to_string(&path).unwrap();
+        let _ = std::fs::remove_file(&path);
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some(crate::observe::TIMESERIES_HEADER));
+        assert_eq!(lines.count(), 2, "the scheduled rows only");
+    }
+
+    #[test]
     fn local_slopes_recover_a_power_law() {
         let points: Vec<[f64; 2]> = (0..200)
             .map(|k| {

@@ -53,7 +53,6 @@ pub enum Action {
 /// Which form field an error is about, to mark it.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 enum Field {
-    Dim,
     Size,
     Phi,
     E,
@@ -62,7 +61,7 @@ enum Field {
 }
 
 /// The system form: text as typed, validated into a [`SimConfig`] on every change.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 struct Form {
     model: Model,
     dim: usize,
@@ -95,7 +94,7 @@ impl Form {
     }
 
     /// The configuration, or the reason it is not one (the engine's own message) and the field.
-    fn validate(&self, elastic_below: f64) -> Result<SimConfig, (String, Option<Field>)> {
+    fn validate(&self, elastic_below: f64) -> Validated {
         let number = |text: &str, name: &str, field| {
             text.trim()
                 .parse::<f64>()
@@ -136,7 +135,6 @@ impl Form {
         args.to_config().map_err(|err| {
             let message = err.to_string();
             let field = [
-                ("--dim", Field::Dim),
                 ("--phi", Field::Phi),
                 ("--n ", Field::Size),
                 ("--box", Field::Size),
@@ -150,6 +148,8 @@ impl Form {
         })
     }
 }
+
+type Validated = Result<SimConfig, (String, Option<Field>)>;
 
 /// The particle last clicked, as it was then.
 #[derive(Clone, Debug, PartialEq)]
@@ -173,9 +173,11 @@ struct Spacetime {
 
 /// Everything the user sees and edits.
 pub struct Panels {
-    pub title: String,
-    pub description: String,
+    title: String,
+    description: String,
     form: Form,
+    /// The form as last validated, and the outcome.
+    validated: Option<(Form, Validated)>,
     /// The elastic-below guard is a flag without a form field; it is carried over as given.
     elastic_below: f64,
     config: SimConfig,
@@ -217,7 +219,7 @@ pub struct SceneImage {
 }
 
 impl Panels {
-    pub fn new(preset: &Preset, config: SimConfig, start_running: bool) -> Self {
+    pub fn new(preset: &Preset, config: SimConfig, start_running: bool, speed: Speed) -> Self {
         let color_by = match preset.color_by {
             Some(PresetColor::Mass) => ColorBy::Mass,
             Some(PresetColor::Diameter) => ColorBy::Diameter,
@@ -233,13 +235,17 @@ impl Panels {
             title: preset.name.clone(),
             description: preset.description.clone(),
             form: Form::from_config(&config, preset.box_len.is_some()),
+            validated: None,
             elastic_below: config.guard.elastic_below,
             camera: SceneCamera::whole_box(config.dim, config.box_len),
             config,
             presets,
             running: start_running,
-            flat_out: true,
-            rate_log10: 1.0,
+            flat_out: speed == Speed::FlatOut,
+            rate_log10: match speed {
+                Speed::Rate(rate) => rate.log10(),
+                Speed::FlatOut => 1.0,
+            },
             step_dt: 1.0,
             pause_at: preset.t_end,
             coloring: Coloring {
@@ -549,26 +555,22 @@ impl Panels {
             }
         });
         ui.horizontal(|ui| {
-            match &self.frame {
-                Some(f) => {
-                    let m = &f.measurements;
-                    ui.monospace(format!(
-                        "t = {:<11.5}  collisions = {:<11}  N = {:<8}  E/E0 = {:<9.3e}  {:>9.3e} collisions/s  {:>5.1} fps",
-                        m.time,
-                        m.collisions,
-                        m.n_particles,
-                        self.history
-                            .scheduled()
-                            .first()
-                            .map_or(1.0, |r0| m.kinetic_energy / r0.kinetic_energy),
-                        f.collision_rate,
-                        self.fps
-                    ));
-                }
-                None => {
-                    ui.spinner();
-                    ui.label("setting the system up…");
-                }
+            if self.awaiting_start {
+                ui.spinner();
+                ui.label("setting the system up…");
+            }
+            if let Some(f) = &self.frame {
+                let m = &f.measurements;
+                let energy = self
+                    .history
+                    .scheduled()
+                    .first()
+                    .map_or(1.0, |r0| m.kinetic_energy / r0.kinetic_energy);
+                ui.monospace(format!(
+                    "t = {:<11.5}  collisions = {:<11}  N = {:<8}  E/E0 = {energy:<9.3e}  \
+                     {:>9.3e} collisions/s  {:>5.1} fps",
+                    m.time, m.collisions, m.n_particles, f.collision_rate, self.fps
+                ));
             }
             if let Some(reason) = &self.stopped {
                 ui.colored_label(ERROR_COLOR, format!("stopped: {reason}"));
@@ -587,7 +589,18 @@ impl Panels {
     fn settings(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
         ui.heading("System");
         self.preset_picker(ui, actions);
-        let validated = self.form.validate(self.elastic_below);
+        // Validation reads /proc/meminfo (the engine's memory check): redo it only on edits.
+        if self
+            .validated
+            .as_ref()
+            .is_none_or(|(form, _)| *form != self.form)
+        {
+            let result = self.form.validate(self.elastic_below);
+            self.validated = Some((self.form.clone(), result));
+        }
+        let Some((_, validated)) = self.validated.clone() else {
+            return;
+        };
         let bad = validated.as_ref().err().and_then(|(_, f)| *f);
         egui::Grid::new("form").num_columns(2).show(ui, |ui| {
             ui.label("model");
@@ -622,7 +635,8 @@ impl Panels {
                 text_field(ui, &mut self.form.e, bad == Some(Field::E));
                 ui.end_row();
                 ui.label("collapse guard tc").on_hover_text(
-                    "TC model: a collision within tc of a particle's previous one is elastic; 0 is off",
+                    "TC model: a collision within tc of a particle's previous one is elastic; \
+                     0 is off",
                 );
                 text_field(ui, &mut self.form.tc, bad == Some(Field::Tc));
                 ui.end_row();
@@ -632,8 +646,9 @@ impl Panels {
             ui.end_row();
             ui.label("velocities");
             ui.horizontal(|ui| {
-                ui.selectable_value(&mut self.form.velocities, VelocityDistribution::Gaussian, "gaussian");
-                ui.selectable_value(&mut self.form.velocities, VelocityDistribution::Uniform, "uniform");
+                let v = &mut self.form.velocities;
+                ui.selectable_value(v, VelocityDistribution::Gaussian, "gaussian");
+                ui.selectable_value(v, VelocityDistribution::Uniform, "uniform");
             });
             ui.end_row();
         });
@@ -804,11 +819,10 @@ impl Panels {
         if let Some(i) = chosen {
             let preset = self.presets[i].clone();
             if let Ok(config) = preset.config() {
-                let running = self.running;
+                let (running, speed) = (self.running, self.speed());
                 *self = Self {
-                    presets: std::mem::take(&mut self.presets),
                     export_dir: std::mem::take(&mut self.export_dir),
-                    ..Self::new(&preset, config.clone(), running)
+                    ..Self::new(&preset, config.clone(), running, speed)
                 };
                 actions.push(Action::Send(Command::PauseAt(self.pause_at)));
                 self.reset(actions, config);
@@ -1304,7 +1318,7 @@ mod tests {
     fn panels() -> Panels {
         let preset = Preset::load("haff").unwrap();
         let config = preset.config().unwrap();
-        Panels::new(&preset, config, true)
+        Panels::new(&preset, config, true, Speed::FlatOut)
     }
 
     /// One egui pass of the panels with these input events, headless.

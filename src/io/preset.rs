@@ -115,7 +115,10 @@ pub enum PresetError {
         path: String,
         source: std::io::Error,
     },
-    #[error("the preset {origin} has an unknown key `{key}`; the allowed keys are {allowed}", allowed = KEYS.join(", "))]
+    #[error(
+        "the preset {origin} has an unknown key `{key}`; the allowed keys are {allowed}",
+        allowed = KEYS.join(", ")
+    )]
     UnknownKey { origin: String, key: String },
     #[error("the preset {origin} is not valid TOML at line {line}: {message}")]
     Syntax {
