@@ -1,6 +1,8 @@
-//! Output files: the time series as CSV, the run's record as JSON, checkpoints.
+//! Input and output files: the time series as CSV, the run's record as JSON, checkpoints and
+//! presets.
 
 pub mod checkpoint;
+pub mod preset;
 
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
