@@ -1,4 +1,6 @@
-//! Output files: the time series as CSV, the run's record as JSON.
+//! Output files: the time series as CSV, the run's record as JSON, snapshots as extended XYZ.
+
+pub mod xyz;
 
 use std::fs::File;
 use std::io::{BufWriter, Write};
