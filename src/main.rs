@@ -1,13 +1,15 @@
 use std::process::ExitCode;
 
 use clap::Parser;
-use clump::cli::{Cli, Command, UsageError, bench, run};
+use clump::cli::{Cli, Command, UsageError, analyze, bench, render, run};
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Run(args)) => run::execute(args).map(|_| ()),
         Some(Command::Bench(args)) => bench::execute(args),
+        Some(Command::Render(args)) => render::execute(args),
+        Some(Command::Analyze(args)) => analyze(args),
         None => {
             eprintln!("clump: give a subcommand; see `clump --help`");
             return ExitCode::from(2);

@@ -1,6 +1,7 @@
 //! The command line: argument types shared by the subcommands, and their validation.
 
 pub mod bench;
+pub mod render;
 pub mod run;
 
 use clap::{Args, Parser, Subcommand};
@@ -22,6 +23,11 @@ pub enum Command {
     Run(run::RunArgs),
     /// Measure engine throughput on the standard systems.
     Bench(bench::BenchArgs),
+    /// Simulate one system and draw it at chosen times (PNG), or a 1D space-time diagram.
+    #[command(allow_negative_numbers = true)]
+    Render(render::RenderArgs),
+    /// Ensemble-average runs and measure their exponents, with tables and figures.
+    Analyze(crate::analysis::AnalyzeArgs),
 }
 
 /// Bad input: reported as one sentence with exit status 2.
@@ -31,6 +37,23 @@ pub struct UsageError(pub String);
 
 pub fn usage(message: impl Into<String>) -> anyhow::Error {
     UsageError(message.into()).into()
+}
+
+/// `clump analyze`. Missing, malformed or mismatched runs and bad options are the user's input
+/// (exit status 2); failing to write or draw the results is not.
+pub fn analyze(args: &crate::analysis::AnalyzeArgs) -> anyhow::Result<()> {
+    use crate::analysis::AnalysisError as E;
+    match crate::analysis::run_analyze(args) {
+        Ok(_) => Ok(()),
+        Err(
+            e @ (E::Read { .. }
+            | E::BadFile { .. }
+            | E::NotARunDirectory { .. }
+            | E::SampleTimesDiffer { .. }
+            | E::Input(_)),
+        ) => Err(usage(e.to_string())),
+        Err(e @ (E::Write { .. } | E::Plot { .. })) => Err(e.into()),
+    }
 }
 
 /// The flags that define a system, shared by every command that builds one.

@@ -8,6 +8,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::Serialize;
 
+use super::render::{SnapshotWriter, parse_time};
 use super::{ClusterArgs, ModelArgs, usage};
 use crate::io::{TimeseriesWriter, write_json_atomically};
 use crate::observe::{self, ClusterDefinition, log_schedule};
@@ -37,6 +38,10 @@ pub struct RunArgs {
     /// Never show a progress bar
     #[arg(long)]
     pub quiet: bool,
+    /// Also write DIR/snapshots/t<time>.xyz (extended XYZ) and, in 2D and 3D, t<time>.png at
+    /// these times, comma-separated; the time series is unchanged
+    #[arg(long, value_delimiter = ',', value_parser = parse_time, value_name = "T,...")]
+    pub snapshots: Vec<f64>,
 }
 
 /// Everything that defines a run, as recorded in `summary.json`.
@@ -131,13 +136,34 @@ pub fn execute(args: &RunArgs) -> anyhow::Result<Summary> {
         .out
         .clone()
         .ok_or_else(|| usage("--out is required: the output directory"))?;
+    let mut snapshots = args.snapshots.clone();
+    snapshots.sort_by(f64::total_cmp);
+    snapshots.dedup();
+    if let Some(&t) = snapshots.last().filter(|&&t| t > plan.t_end) {
+        return Err(usage(format!(
+            "--snapshots {t} is after --t-end {}; snapshot times lie between 0 and t_end",
+            plan.t_end
+        )));
+    }
     prepare_out_dir(&out, args.force)?;
     let show_progress = !args.quiet && std::io::stderr().is_terminal();
-    run_plan(&plan, &out, show_progress)
+    run_plan_with_snapshots(&plan, &out, show_progress, &snapshots)
 }
 
 /// Runs `plan` into `out` (which must exist).
 pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Result<Summary> {
+    run_plan_with_snapshots(plan, out, show_progress, &[])
+}
+
+/// [`run_plan`], also writing snapshot files into `out/snapshots/` at `snapshots` (sorted times
+/// in [0, t_end]). The run stops at them between samples; since every event happens at its own
+/// time, the extra stops leave the time series unchanged bit for bit.
+pub fn run_plan_with_snapshots(
+    plan: &RunPlan,
+    out: &Path,
+    show_progress: bool,
+    snapshots: &[f64],
+) -> anyhow::Result<Summary> {
     let csv_path = out.join("timeseries.csv");
     let mut writer = TimeseriesWriter::create(&csv_path).map_err(|e| {
         usage(format!(
@@ -149,6 +175,12 @@ pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Resu
     let started = Instant::now();
     let mut sim = AnySimulation::new(&plan.sim)?;
     let schedule = log_schedule(plan.t_first, plan.t_end, plan.samples_per_decade);
+    let stops = merge_stops(&schedule, snapshots);
+    let mut snapshot_writer = if snapshots.is_empty() {
+        None
+    } else {
+        Some(SnapshotWriter::new(&out.join("snapshots"), &plan.sim)?)
+    };
     let progress = if show_progress {
         let bar = ProgressBar::new(schedule.len() as u64);
         bar.set_style(
@@ -162,7 +194,12 @@ pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Resu
     };
     let initial_energy = sim.measure().kinetic_energy;
     let mut stopped_early = None;
-    for &t in &schedule {
+    for &Stop {
+        t,
+        sample,
+        snapshot,
+    } in &stops
+    {
         match sim.advance_to(t) {
             Ok(()) => {}
             Err(e @ SimError::FiniteSize { .. }) => {
@@ -174,6 +211,12 @@ pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Resu
                 return Err(e.into());
             }
         }
+        if let (true, Some(w)) = (snapshot, &mut snapshot_writer) {
+            w.write(&sim.snapshot())?;
+        }
+        if !sample {
+            continue;
+        }
         let row = observe::measure(&sim, plan.sim.model, &plan.clusters, initial_energy);
         writer.write(&row)?;
         progress.set_message(format!("t = {t:.3e}, {} collisions", row.collisions));
@@ -182,8 +225,47 @@ pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Resu
     progress.finish_and_clear();
     if let Some(reason) = &stopped_early {
         eprintln!("note: stopped at t = {:.6e}: {reason}", sim.time());
+        if snapshots.last().is_some_and(|&t| t > sim.time()) {
+            eprintln!(
+                "note: no snapshots were written after t = {:.6e}",
+                sim.time()
+            );
+        }
     }
     write_summary(plan, out, &sim, started, stopped_early)
+}
+
+/// A time the run stops at: a sample of the time series, a snapshot, or both.
+struct Stop {
+    t: f64,
+    sample: bool,
+    snapshot: bool,
+}
+
+/// The sample and snapshot times (both sorted) in one sorted list, a time in both once.
+fn merge_stops(samples: &[f64], snapshots: &[f64]) -> Vec<Stop> {
+    let mut stops: Vec<Stop> = samples
+        .iter()
+        .map(|&t| Stop {
+            t,
+            sample: true,
+            snapshot: false,
+        })
+        .collect();
+    for &t in snapshots {
+        match stops.binary_search_by(|s| s.t.total_cmp(&t)) {
+            Ok(i) => stops[i].snapshot = true,
+            Err(i) => stops.insert(
+                i,
+                Stop {
+                    t,
+                    sample: false,
+                    snapshot: true,
+                },
+            ),
+        }
+    }
+    stops
 }
 
 fn write_summary(

@@ -1,0 +1,905 @@
+//! `clump render`: simulate a system and draw it at chosen times as PNG, or, in 1D, as a
+//! space-time diagram; the paper's snapshot figures as presets. Also the snapshot files that
+//! `clump run --snapshots` writes along a run.
+
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+
+use clap::{Args, ValueEnum};
+use indicatif::{ProgressBar, ProgressStyle};
+
+use super::{ModelArgs, usage};
+use crate::io::xyz;
+use crate::render::headless::Headless;
+use crate::render::spacetime::spacetime;
+use crate::render::{
+    Camera2d, Camera3d, ColorBy, ColorRange, Coloring, Palette, RenderError, Slab, View,
+};
+use crate::sim::{AnySimulation, Model, SimConfig, SimError};
+use crate::snapshot::Snapshot;
+
+/// The largest image side accepted before asking the device; also keeps a typo like
+/// `--width 100000` from allocating gigabytes.
+const MAX_SIDE: u32 = 16384;
+
+#[derive(Args, Clone, Debug)]
+pub struct RenderArgs {
+    #[command(flatten)]
+    pub model: ModelArgs,
+    /// A figure of the paper (fig1, fig6, fig10): fills the system, times, view and --out that
+    /// are not given explicitly
+    #[arg(long)]
+    pub preset: Option<Preset>,
+    /// Times to draw, comma-separated (0 is the initial state)
+    #[arg(long, value_delimiter = ',', value_parser = parse_time, value_name = "T,...")]
+    pub at: Vec<f64>,
+    /// Where to write: a .png file for one time, otherwise a directory that gets one
+    /// t<time>.png per time
+    #[arg(long)]
+    pub out: Option<PathBuf>,
+    /// 1D only: instead of pictures at the --at times, one space-time diagram with this many
+    /// rows, equally spaced from t = 0 to the last --at time (--width pixels across)
+    #[arg(long, value_name = "ROWS", value_parser = clap::value_parser!(u32).range(2..=65536))]
+    pub spacetime: Option<u32>,
+    #[command(flatten)]
+    pub view: ViewArgs,
+    /// Never show progress
+    #[arg(long)]
+    pub quiet: bool,
+}
+
+/// How the pictures look.
+#[derive(Args, Clone, Debug, Default)]
+pub struct ViewArgs {
+    /// Image width in pixels
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(1..=MAX_SIDE as i64))]
+    pub width: u32,
+    /// Image height in pixels
+    #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(1..=MAX_SIDE as i64))]
+    pub height: u32,
+    /// Colour by mass, diameter, speed or density (local packing fraction) [default: mass for
+    /// aggregation, density for the granular gas]
+    #[arg(long, value_parser = parse_color_by)]
+    pub color: Option<ColorBy>,
+    /// Colour map: viridis, inferno, magma, plasma, cividis or turbo
+    #[arg(long, default_value = "viridis", value_parser = parse_palette)]
+    pub palette: Palette,
+    /// Colour scale: linear or log [default: log for mass and diameter, linear otherwise]
+    #[arg(long)]
+    pub scale: Option<Scale>,
+    /// Fixed values at the two ends of the colour map (default: each picture's extent)
+    #[arg(long, value_name = "MIN,MAX", value_parser = parse_pair)]
+    pub color_range: Option<(f64, f64)>,
+    /// Leave out the colour bar
+    #[arg(long)]
+    pub no_colorbar: bool,
+    /// Background colour as rrggbb hex (a leading # is optional), black or white
+    #[arg(long, value_parser = parse_background)]
+    pub background: Option<[u8; 3]>,
+    /// Draw at K times the size and average K x K blocks [default: 2 in 2D, 1 in 1D and 3D]
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=8))]
+    pub supersample: Option<u32>,
+    /// 1D/2D: show only the rectangle x0..x1 x y0..y1 of the box (1D uses x0..x1)
+    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = parse_crop)]
+    pub crop: Option<[f32; 4]>,
+    /// 3D: draw only the particles whose centres lie in a slab, e.g. z,0,10
+    #[arg(long, value_name = "AXIS,MIN,MAX", value_parser = parse_slab)]
+    pub slab: Option<Slab>,
+    /// 3D camera azimuth about z, degrees from the x axis [default: 35]
+    #[arg(long, allow_negative_numbers = true)]
+    pub yaw: Option<f32>,
+    /// 3D camera elevation above the xy plane, degrees [default: 25]
+    #[arg(long, allow_negative_numbers = true)]
+    pub pitch: Option<f32>,
+    /// 3D camera distance from the box centre, in initial diameters [default: the whole box
+    /// just fits]
+    #[arg(long)]
+    pub distance: Option<f32>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Scale {
+    Linear,
+    Log,
+}
+
+/// The paper's snapshot figures. The paper gives the systems but not all times; see
+/// [`PresetSpec`] for the choices.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Preset {
+    /// 2D BAM, φ = 0.08, L = 512: two late times, a quarter of the box side
+    Fig1,
+    /// 3D BAM, φ = 0.052, L = 64 at t = 100
+    Fig6,
+    /// 3D GGM, e = 0.8, φ = 0.1, L = 120, in the clustered regime
+    Fig10,
+}
+
+/// What a preset fills in. The restitution coefficient is not among them: fig10's e = 0.8 is
+/// the default of `--e`.
+struct PresetSpec {
+    model: Model,
+    dim: usize,
+    phi: f64,
+    box_len: f64,
+    at: &'static [f64],
+    /// 2D crop (x0, y0, x1, y1).
+    crop: Option<[f32; 4]>,
+    slab: Option<Slab>,
+    out: &'static str,
+}
+
+impl Preset {
+    fn spec(self) -> PresetSpec {
+        match self {
+            // "Late enough times so that the clusters are reasonably well grown", "only parts of
+            // the original system": t = 1000 and 10000 (mean mass about 40 and 200 initial
+            // discs), a 128 x 128 corner of the 512 x 512 box.
+            Preset::Fig1 => PresetSpec {
+                model: Model::Bam,
+                dim: 2,
+                phi: 0.08,
+                box_len: 512.0,
+                at: &[1000.0, 10000.0],
+                crop: Some([0.0, 0.0, 128.0, 128.0]),
+                slab: None,
+                out: "fig1",
+            },
+            Preset::Fig6 => PresetSpec {
+                model: Model::Bam,
+                dim: 3,
+                phi: 0.052,
+                box_len: 64.0,
+                at: &[100.0],
+                crop: None,
+                slab: None,
+                out: "fig6.png",
+            },
+            // The gas leaves homogeneous cooling near t = 100 (E/E0 ≈ 0.1); by t = 1000 the dense
+            // regions form an interconnected network. A slab a tenth of the box thick shows it;
+            // the whole box is opaque after a few mean free paths.
+            Preset::Fig10 => PresetSpec {
+                model: Model::Ggm,
+                dim: 3,
+                phi: 0.1,
+                box_len: 120.0,
+                at: &[1000.0],
+                crop: None,
+                slab: Some(Slab {
+                    axis: 2,
+                    min: 0.0,
+                    max: 12.0,
+                }),
+                out: "fig10.png",
+            },
+        }
+    }
+}
+
+/// Where the pictures go.
+#[derive(Clone, Debug, PartialEq)]
+enum Target {
+    /// One PNG file.
+    File(PathBuf),
+    /// A directory of files named after their times.
+    Dir(PathBuf),
+}
+
+/// A render request with the preset applied and every input checked.
+struct Plan {
+    config: SimConfig,
+    times: Vec<f64>,
+    target: Target,
+    view: View,
+    width: u32,
+    height: u32,
+    supersample: u32,
+    spacetime: Option<u32>,
+}
+
+impl RenderArgs {
+    fn plan(&self) -> anyhow::Result<Plan> {
+        let spec = self.preset.map(Preset::spec);
+        let mut model = self.model.clone();
+        if let Some(s) = &spec {
+            model.model.get_or_insert(s.model);
+            model.dim.get_or_insert(s.dim);
+            model.phi.get_or_insert(s.phi);
+            if model.n.is_none() && model.box_len.is_none() {
+                model.box_len = Some(s.box_len);
+            }
+        }
+        let config = model.to_config()?;
+        let dim = config.dim;
+
+        let mut times = if self.at.is_empty() {
+            spec.as_ref().map(|s| s.at.to_vec()).unwrap_or_default()
+        } else {
+            self.at.clone()
+        };
+        if times.is_empty() {
+            return Err(usage(
+                "--at is required: the times to draw, e.g. --at 0,100,1000",
+            ));
+        }
+        times.sort_by(f64::total_cmp);
+        times.dedup();
+
+        if self.spacetime.is_some() && dim != 1 {
+            return Err(usage(format!(
+                "--spacetime draws 1D systems only; this one has --dim {dim}"
+            )));
+        }
+        let out = match (&self.out, &spec) {
+            (Some(out), _) => out.clone(),
+            (None, Some(s)) => PathBuf::from(s.out),
+            (None, None) => {
+                return Err(usage(
+                    "--out is required: a .png file for one time, or a directory",
+                ));
+            }
+        };
+        let pictures = if self.spacetime.is_some() {
+            1
+        } else {
+            times.len()
+        };
+        let target = if is_png(&out) {
+            if pictures > 1 {
+                return Err(usage(format!(
+                    "--out {} names one PNG file but --at gives {pictures} times; give a \
+                     directory instead",
+                    out.display()
+                )));
+            }
+            Target::File(out)
+        } else {
+            if self.spacetime.is_none() {
+                check_unique_names(&times)?;
+            }
+            Target::Dir(out)
+        };
+
+        let v = &self.view;
+        let by = v.color.unwrap_or(match config.model {
+            Model::Bam => ColorBy::Mass,
+            Model::Ggm => ColorBy::Density,
+        });
+        let log_scale = match v.scale {
+            Some(s) => s == Scale::Log,
+            None => matches!(by, ColorBy::Mass | ColorBy::Diameter),
+        };
+        let range = match v.color_range {
+            None => ColorRange::Auto,
+            Some((min, max)) => {
+                if min >= max {
+                    return Err(usage(format!(
+                        "--color-range {min},{max}: the first value must be the smaller"
+                    )));
+                }
+                if log_scale && min <= 0.0 {
+                    return Err(usage(format!(
+                        "--color-range {min},{max}: a log scale needs values > 0 (or give \
+                         --scale linear)"
+                    )));
+                }
+                ColorRange::Fixed { min, max }
+            }
+        };
+        let mut view = View {
+            coloring: Coloring {
+                by,
+                palette: v.palette,
+                range,
+                log_scale,
+                ..Coloring::default()
+            },
+            colorbar: !v.no_colorbar,
+            ..View::default()
+        };
+        if let Some(bg) = v.background {
+            view.background = bg;
+        }
+        let crop = v
+            .crop
+            .or(spec.as_ref().and_then(|s| s.crop).filter(|_| dim == 2));
+        if let Some([x0, y0, x1, y1]) = crop {
+            if dim == 3 {
+                return Err(usage(
+                    "--crop applies to 1D and 2D; in 3D use --slab and the camera flags",
+                ));
+            }
+            if !(x0 < x1 && (dim == 1 || y0 < y1)) {
+                return Err(usage(format!(
+                    "--crop {x0},{y0},{x1},{y1} needs x0 < x1 and y0 < y1"
+                )));
+            }
+            // 1D draws only x; any positive height keeps the camera valid.
+            let (y0, y1) = if dim == 1 { (0.0, 1.0) } else { (y0, y1) };
+            view.camera2d = Some(Camera2d::crop([x0, y0], [x1, y1]));
+        }
+        let slab = v
+            .slab
+            .or(spec.as_ref().and_then(|s| s.slab).filter(|_| dim == 3));
+        if let Some(s) = slab {
+            if dim != 3 {
+                return Err(usage("--slab applies to 3D systems only"));
+            }
+            view.slab = Some(s);
+        }
+        if v.yaw.is_some() || v.pitch.is_some() || v.distance.is_some() {
+            if dim != 3 {
+                return Err(usage(
+                    "--yaw, --pitch and --distance set the 3D camera; in 1D and 2D use --crop",
+                ));
+            }
+            let mut camera = Camera3d::whole_box(config.box_len);
+            if let Some(yaw) = v.yaw {
+                camera.yaw = finite_angle(yaw, "--yaw")?;
+            }
+            if let Some(pitch) = v.pitch {
+                if !(-90.0..=90.0).contains(&pitch) {
+                    return Err(usage(format!(
+                        "--pitch {pitch} must lie between -90 and 90 degrees"
+                    )));
+                }
+                camera.pitch = pitch.to_radians();
+            }
+            if let Some(distance) = v.distance {
+                if !(distance > 0.0 && distance.is_finite()) {
+                    return Err(usage(format!(
+                        "--distance {distance} must be a finite length > 0"
+                    )));
+                }
+                camera.distance = distance;
+            }
+            view.camera3d = Some(camera);
+        }
+        let supersample = v.supersample.unwrap_or(default_supersample(dim));
+        if let Some(rows) = self.spacetime {
+            check_spacetime_memory(rows, config.n)?;
+        }
+        Ok(Plan {
+            config,
+            times,
+            target,
+            view,
+            width: v.width,
+            height: v.height,
+            supersample,
+            spacetime: self.spacetime,
+        })
+    }
+}
+
+fn is_png(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"))
+}
+
+fn finite_angle(degrees: f32, flag: &str) -> anyhow::Result<f32> {
+    if degrees.is_finite() {
+        Ok(degrees.to_radians())
+    } else {
+        Err(usage(format!("{flag} {degrees} must be a finite angle")))
+    }
+}
+
+/// Discs gain from supersampling only at their rims, which the shader smooths already, but the
+/// smaller discs of a big box are a few pixels wide; spheres' silhouettes are cheap to leave.
+pub fn default_supersample(dim: usize) -> u32 {
+    if dim == 2 { 2 } else { 1 }
+}
+
+/// The view of pictures nobody configured (`clump run --snapshots`): aggregation coloured by
+/// mass on a log scale (masses span decades), the granular gas by local packing fraction (its
+/// masses are all equal; its clusters are the dense regions).
+pub fn default_view(model: Model) -> View {
+    let coloring = match model {
+        Model::Bam => Coloring {
+            by: ColorBy::Mass,
+            log_scale: true,
+            ..Coloring::default()
+        },
+        Model::Ggm => Coloring {
+            by: ColorBy::Density,
+            ..Coloring::default()
+        },
+    };
+    View {
+        coloring,
+        ..View::default()
+    }
+}
+
+/// `t0001000` for t = 1000, `t0000012.5` for t = 12.5: zero-padded so that names sort by time
+/// up to t = 10⁷, and the fraction written exactly (shortest round-trip digits), so that
+/// distinct times give distinct names.
+pub fn file_stem(t: f64) -> String {
+    let digits = format!("{t}");
+    let (whole, fraction) = digits.split_once('.').unwrap_or((&digits, ""));
+    if fraction.is_empty() {
+        format!("t{whole:0>7}")
+    } else {
+        format!("t{whole:0>7}.{fraction}")
+    }
+}
+
+fn check_unique_names(times: &[f64]) -> anyhow::Result<()> {
+    // Names are exact; only a time and a nearly equal one parsed to the same f64 could collide,
+    // and those were merged by the dedup before. Checked anyway: overwriting would lose a frame.
+    let mut names: Vec<String> = times.iter().map(|&t| file_stem(t)).collect();
+    names.sort();
+    if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
+        return Err(usage(format!(
+            "--at gives two times with the same file name {}",
+            w[0]
+        )));
+    }
+    Ok(())
+}
+
+/// Every row of a space-time diagram is a whole snapshot held until the end (the colour range
+/// spans all rows): about 32 bytes per particle per row.
+fn check_spacetime_memory(rows: u32, n: usize) -> anyhow::Result<()> {
+    let needed = rows as u64 * n as u64 * 32;
+    let available = std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|info| {
+            let line = info.lines().find(|l| l.starts_with("MemAvailable:"))?;
+            line.split_whitespace().nth(1)?.parse::<u64>().ok()
+        })
+        .map(|kib| kib * 1024);
+    if let Some(available) = available
+        && needed > available / 2
+    {
+        return Err(usage(format!(
+            "--spacetime {rows} with {n} particles needs about {:.1} GiB of memory, more than \
+             half of the {:.1} GiB available; use fewer rows",
+            needed as f64 / (1u64 << 30) as f64,
+            available as f64 / (1u64 << 30) as f64
+        )));
+    }
+    Ok(())
+}
+
+pub fn execute(args: &RenderArgs) -> anyhow::Result<()> {
+    let plan = args.plan()?;
+    let show_progress = !args.quiet && std::io::stderr().is_terminal();
+    let progress = Progress::new(show_progress);
+    if let Target::Dir(dir) = &plan.target {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| usage(format!("--out {} cannot be created: {e}", dir.display())))?;
+    }
+    if let Target::File(file) = &plan.target
+        && let Some(parent) = file.parent().filter(|p| !p.as_os_str().is_empty())
+        && !parent.is_dir()
+    {
+        return Err(usage(format!(
+            "--out {}: the directory {} does not exist",
+            file.display(),
+            parent.display()
+        )));
+    }
+    match plan.spacetime {
+        Some(rows) => {
+            let mut sim = AnySimulation::new(&plan.config)?;
+            render_spacetime(&plan, &mut sim, rows, &progress)?;
+        }
+        None => {
+            // The device first: without one there is no point simulating.
+            let mut headless = Headless::new()?;
+            let mut sim = AnySimulation::new(&plan.config)?;
+            render_frames(&plan, &mut sim, &mut headless, &progress)?;
+        }
+    }
+    progress.finish();
+    Ok(())
+}
+
+fn render_frames(
+    plan: &Plan,
+    sim: &mut AnySimulation,
+    headless: &mut Headless,
+    progress: &Progress,
+) -> anyhow::Result<()> {
+    for &t in &plan.times {
+        advance(sim, t, progress)?;
+        let path = match &plan.target {
+            Target::File(file) => file.clone(),
+            Target::Dir(dir) => dir.join(format!("{}.png", file_stem(t))),
+        };
+        progress.message(format!("t = {t}: drawing {}", path.display()));
+        headless
+            .render_png(
+                &sim.snapshot(),
+                &plan.view,
+                plan.width,
+                plan.height,
+                plan.supersample,
+                &path,
+            )
+            .map_err(image_error)?;
+        progress.println(format!("wrote {}", path.display()));
+    }
+    Ok(())
+}
+
+fn render_spacetime(
+    plan: &Plan,
+    sim: &mut AnySimulation,
+    rows: u32,
+    progress: &Progress,
+) -> anyhow::Result<()> {
+    let end = plan.times.last().copied().unwrap_or_default();
+    let mut snapshots = Vec::with_capacity(rows as usize);
+    for k in 0..rows {
+        // The last row lands exactly on `end`, not on a rounded multiple of the step.
+        let t = if k + 1 == rows {
+            end
+        } else {
+            end * k as f64 / (rows - 1) as f64
+        };
+        advance(sim, t, progress)?;
+        snapshots.push(sim.snapshot());
+    }
+    let image = spacetime(&snapshots, &plan.view, plan.width).map_err(image_error)?;
+    let path = match &plan.target {
+        Target::File(file) => file.clone(),
+        Target::Dir(dir) => dir.join("spacetime.png"),
+    };
+    image.save(&path).map_err(|source| RenderError::Png {
+        path: path.clone(),
+        source,
+    })?;
+    progress.println(format!("wrote {}", path.display()));
+    Ok(())
+}
+
+/// Runs to `t` in steps of at most a factor 1.25 in time, so that the progress message moves;
+/// extra stops do not change the dynamics (each event happens at its own time).
+fn advance(sim: &mut AnySimulation, t: f64, progress: &Progress) -> anyhow::Result<()> {
+    while sim.time() < t {
+        let next = if progress.visible() {
+            (sim.time() * 1.25).max(sim.time() + 0.1).min(t)
+        } else {
+            t
+        };
+        match sim.advance_to(next) {
+            Ok(()) => {}
+            Err(e @ SimError::FiniteSize { .. }) => {
+                return Err(anyhow::anyhow!(
+                    "cannot draw --at {t}: {e}; choose earlier times or a larger --box"
+                ));
+            }
+            Err(e) => return Err(e.into()),
+        }
+        let m = sim.measure();
+        progress.message(format!(
+            "t = {:.4e} of {t}, {} particles, {} collisions",
+            sim.time(),
+            m.n_particles,
+            m.collisions
+        ));
+    }
+    Ok(())
+}
+
+/// Image sizes beyond the device are the user's flags, not a fault of the program.
+fn image_error(e: RenderError) -> anyhow::Error {
+    match e {
+        RenderError::ImageSize { .. } => usage(format!("--width, --height and --supersample: {e}")),
+        e => e.into(),
+    }
+}
+
+/// A spinner on a terminal; nothing otherwise.
+struct Progress(Option<ProgressBar>);
+
+impl Progress {
+    fn new(visible: bool) -> Self {
+        Self(visible.then(|| {
+            let bar = ProgressBar::new_spinner();
+            bar.set_style(
+                ProgressStyle::with_template("{elapsed_precise} {spinner} {msg}")
+                    .expect("the progress template is valid"),
+            );
+            bar.enable_steady_tick(std::time::Duration::from_millis(200));
+            bar
+        }))
+    }
+
+    fn visible(&self) -> bool {
+        self.0.is_some()
+    }
+
+    fn message(&self, text: String) {
+        if let Some(bar) = &self.0 {
+            bar.set_message(text);
+        }
+    }
+
+    /// Above the spinner on a terminal, to stderr otherwise.
+    fn println(&self, text: String) {
+        match &self.0 {
+            Some(bar) => bar.println(text),
+            None => eprintln!("{text}"),
+        }
+    }
+
+    fn finish(&self) {
+        if let Some(bar) = &self.0 {
+            bar.finish_and_clear();
+        }
+    }
+}
+
+/// Writes `DIR/snapshots/t….xyz` and, in 2D and 3D, `t….png` in the default view, for
+/// `clump run --snapshots`.
+pub struct SnapshotWriter {
+    dir: PathBuf,
+    /// `None` in 1D, or after a warning that the pictures are skipped.
+    headless: Option<Headless>,
+    view: View,
+    supersample: u32,
+    /// The configuration, for every XYZ header.
+    header: Vec<(&'static str, String)>,
+}
+
+/// Pictures along a run are a by-product: the run is never lost over one.
+const SNAPSHOT_SIDE: u32 = 1024;
+
+impl SnapshotWriter {
+    pub fn new(dir: &Path, config: &SimConfig) -> anyhow::Result<Self> {
+        std::fs::create_dir_all(dir)
+            .map_err(|e| usage(format!("--snapshots: cannot create {}: {e}", dir.display())))?;
+        let headless = if config.dim == 1 {
+            None
+        } else {
+            match Headless::new() {
+                Ok(h) => Some(h),
+                Err(e) => {
+                    eprintln!("warning: snapshot PNGs skipped, only XYZ files written: {e}");
+                    None
+                }
+            }
+        };
+        let model = match config.model {
+            Model::Bam => "bam",
+            Model::Ggm => "ggm",
+        };
+        let header = vec![
+            ("program", "clump".to_string()),
+            ("version", env!("CARGO_PKG_VERSION").to_string()),
+            ("model", model.to_string()),
+            ("dim", config.dim.to_string()),
+            ("phi", config.phi.to_string()),
+            ("n0", config.n.to_string()),
+            ("e", config.e.to_string()),
+            ("seed", config.seed.to_string()),
+        ];
+        Ok(Self {
+            dir: dir.to_path_buf(),
+            headless,
+            view: default_view(config.model),
+            supersample: default_supersample(config.dim),
+            header,
+        })
+    }
+
+    pub fn write(&mut self, snapshot: &Snapshot) -> anyhow::Result<()> {
+        let stem = file_stem(snapshot.time);
+        let xyz_path = self.dir.join(format!("{stem}.xyz"));
+        xyz::write_file(&xyz_path, snapshot, &self.header)
+            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", xyz_path.display()))?;
+        if let Some(headless) = &mut self.headless {
+            let png_path = self.dir.join(format!("{stem}.png"));
+            if let Err(e) = headless.render_png(
+                snapshot,
+                &self.view,
+                SNAPSHOT_SIDE,
+                SNAPSHOT_SIDE,
+                self.supersample,
+                &png_path,
+            ) {
+                eprintln!(
+                    "warning: snapshot PNGs skipped from t = {} on, XYZ files still written: {e}",
+                    snapshot.time
+                );
+                self.headless = None;
+            }
+        }
+        Ok(())
+    }
+}
+
+/// A time for `--at` and `--snapshots`: finite and ≥ 0.
+pub fn parse_time(s: &str) -> Result<f64, String> {
+    let t: f64 = s
+        .trim()
+        .parse()
+        .map_err(|_| format!("'{s}' is not a number; give times like 0,100,1e4"))?;
+    if t.is_finite() && t >= 0.0 {
+        Ok(t)
+    } else {
+        Err(format!("{t} is not a time; times are finite and ≥ 0"))
+    }
+}
+
+fn parse_color_by(s: &str) -> Result<ColorBy, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "mass" => Ok(ColorBy::Mass),
+        "diameter" => Ok(ColorBy::Diameter),
+        "speed" => Ok(ColorBy::Speed),
+        "density" => Ok(ColorBy::Density),
+        _ => Err("use mass, diameter, speed or density".into()),
+    }
+}
+
+fn parse_palette(s: &str) -> Result<Palette, String> {
+    match s.to_ascii_lowercase().as_str() {
+        "viridis" => Ok(Palette::Viridis),
+        "inferno" => Ok(Palette::Inferno),
+        "magma" => Ok(Palette::Magma),
+        "plasma" => Ok(Palette::Plasma),
+        "cividis" => Ok(Palette::Cividis),
+        "turbo" => Ok(Palette::Turbo),
+        _ => Err("use viridis, inferno, magma, plasma, cividis or turbo".into()),
+    }
+}
+
+fn parse_background(s: &str) -> Result<[u8; 3], String> {
+    match s.to_ascii_lowercase().as_str() {
+        "black" => return Ok([0, 0, 0]),
+        "white" => return Ok([255, 255, 255]),
+        _ => {}
+    }
+    let hex = s.strip_prefix('#').unwrap_or(s);
+    let bad = || format!("'{s}' is not a colour; give rrggbb hex like 12121a, black or white");
+    if hex.len() != 6 || !hex.is_ascii() {
+        return Err(bad());
+    }
+    let byte = |k: usize| u8::from_str_radix(&hex[2 * k..2 * k + 2], 16).map_err(|_| bad());
+    Ok([byte(0)?, byte(1)?, byte(2)?])
+}
+
+/// Comma-separated finite numbers, exactly `N` of them.
+fn parse_numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
+    let values: Vec<f64> = s
+        .split(',')
+        .map(|x| x.trim().parse::<f64>())
+        .collect::<Result<_, _>>()
+        .map_err(|_| format!("'{s}' is not {N} comma-separated numbers"))?;
+    let values: [f64; N] = values
+        .try_into()
+        .map_err(|_| format!("'{s}' is not {N} comma-separated numbers"))?;
+    if values.iter().all(|v| v.is_finite()) {
+        Ok(values)
+    } else {
+        Err(format!("'{s}' holds a number that is not finite"))
+    }
+}
+
+fn parse_pair(s: &str) -> Result<(f64, f64), String> {
+    parse_numbers::<2>(s).map(|[a, b]| (a, b))
+}
+
+fn parse_crop(s: &str) -> Result<[f32; 4], String> {
+    parse_numbers::<4>(s).map(|v| v.map(|x| x as f32))
+}
+
+fn parse_slab(s: &str) -> Result<Slab, String> {
+    let (axis, range) = s
+        .split_once(',')
+        .ok_or_else(|| format!("'{s}' is not AXIS,MIN,MAX, e.g. z,0,10"))?;
+    let axis = match axis.trim().to_ascii_lowercase().as_str() {
+        "x" | "0" => 0,
+        "y" | "1" => 1,
+        "z" | "2" => 2,
+        _ => return Err(format!("'{axis}' is not an axis; use x, y or z")),
+    };
+    let [min, max] = parse_numbers::<2>(range)?;
+    if min > max {
+        return Err(format!("{min} > {max}; give MIN before MAX"));
+    }
+    Ok(Slab {
+        axis,
+        min: min as f32,
+        max: max as f32,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use clap::Parser;
+
+    #[derive(Parser)]
+    struct Cli {
+        #[command(flatten)]
+        render: RenderArgs,
+    }
+
+    fn plan(args: &[&str]) -> anyhow::Result<Plan> {
+        let mut argv = vec!["render"];
+        argv.extend_from_slice(args);
+        Cli::try_parse_from(argv)?.render.plan()
+    }
+
+    #[test]
+    fn file_names_sort_by_time_and_keep_fractions() {
+        assert_eq!(file_stem(0.0), "t0000000");
+        assert_eq!(file_stem(1000.0), "t0001000");
+        assert_eq!(file_stem(12.5), "t0000012.5");
+        assert_eq!(file_stem(0.001), "t0000000.001");
+        let mut names: Vec<String> = [0.5, 3.0, 12.5, 100.0, 1e4].map(file_stem).to_vec();
+        let sorted = names.clone();
+        names.sort();
+        assert_eq!(names, sorted);
+    }
+
+    #[test]
+    fn presets_fill_what_is_not_given_and_flags_override() {
+        let p = plan(&["--preset", "fig10"]).unwrap();
+        assert_eq!(p.config.model, Model::Ggm);
+        assert_eq!(
+            (p.config.dim, p.config.box_len, p.config.e),
+            (3, 120.0, 0.8)
+        );
+        assert!((p.config.phi - 0.1).abs() < 1e-4);
+        assert_eq!(p.target, Target::File("fig10.png".into()));
+        assert!(p.view.slab.is_some());
+
+        let p = plan(&["--preset", "fig1"]).unwrap();
+        assert_eq!(p.times, [1000.0, 10000.0]);
+        assert_eq!(p.target, Target::Dir("fig1".into()));
+        assert_eq!(p.supersample, 2);
+        assert!(p.view.camera2d.is_some());
+
+        let p = plan(&[
+            "--preset", "fig1", "--n", "500", "--at", "5", "--out", "x.png",
+        ])
+        .unwrap();
+        assert_eq!((p.config.n, p.times.as_slice()), (500, &[5.0][..]));
+        // fig6 asked for in 2D: the 3D view settings of the preset do not apply.
+        let p = plan(&["--preset", "fig6", "--dim", "2"]).unwrap();
+        assert_eq!((p.config.dim, p.supersample), (2, 2));
+        assert_eq!(p.view.slab, None);
+    }
+
+    #[test]
+    fn inputs_are_checked_before_any_work() {
+        let base = ["--model", "bam", "--dim", "2", "--phi", "0.1", "--n", "100"];
+        let with = |extra: &[&str]| {
+            let mut v = base.to_vec();
+            v.extend_from_slice(extra);
+            plan(&v).err().map(|e| e.to_string()).unwrap_or_default()
+        };
+        assert!(with(&["--out", "a"]).contains("--at"));
+        assert!(with(&["--at", "1,2", "--out", "a.png"]).contains("--out"));
+        assert!(with(&["--at", "1", "--out", "a", "--slab", "z,0,1"]).contains("--slab"));
+        assert!(with(&["--at", "1", "--out", "a", "--spacetime", "10"]).contains("--spacetime"));
+        assert!(with(&["--at", "1", "--out", "a", "--crop", "5,0,1,1"]).contains("--crop"));
+        assert!(with(&["--at", "1", "--out", "a", "--yaw", "10"]).contains("--yaw"));
+        assert!(with(&["--at", "1", "--out", "a", "--color-range", "0,1"]).contains("log"));
+        let p = plan(&[&base[..], &["--at", "3,1,3", "--out", "a"]].concat()).unwrap();
+        assert_eq!(p.times, [1.0, 3.0], "sorted, duplicates merged");
+    }
+
+    #[test]
+    fn value_parsers_accept_the_documented_forms() {
+        assert_eq!(parse_background("#ff8000"), Ok([255, 128, 0]));
+        assert_eq!(parse_background("white"), Ok([255; 3]));
+        assert!(parse_background("#ff80").is_err());
+        assert!(parse_background("ééé").is_err());
+        let slab = parse_slab("z,0,10").unwrap();
+        assert_eq!((slab.axis, slab.min, slab.max), (2, 0.0, 10.0));
+        assert!(parse_slab("w,0,1").is_err());
+        assert!(parse_slab("x,2,1").is_err());
+        assert!(parse_time("-1").is_err());
+        assert!(parse_time("NaN").is_err());
+        assert!(parse_time("ten").is_err());
+        assert_eq!(parse_time("1e3"), Ok(1000.0));
+        assert!(parse_crop("0,0,1").is_err());
+    }
+}
