@@ -125,6 +125,8 @@ struct PresetSpec {
     at: &'static [f64],
     /// 2D crop (x0, y0, x1, y1).
     crop: Option<[f32; 4]>,
+    /// 3D camera: yaw and pitch in degrees, distance.
+    camera: Option<[f32; 3]>,
     slab: Option<Slab>,
     out: &'static str,
 }
@@ -133,15 +135,18 @@ impl Preset {
     fn spec(self) -> PresetSpec {
         match self {
             // "Late enough times so that the clusters are reasonably well grown", "only parts of
-            // the original system": t = 1000 and 10000 (mean mass about 40 and 200 initial
-            // discs), a 128 x 128 corner of the 512 x 512 box.
+            // the original system": t = 100 and 1000, when 26,700 discs have become about 1,400
+            // and 175 clusters of mean mass 19 and 150 initial discs (by t = 10⁴ only ~20 are
+            // left in the whole box). The crop is the central quarter of the box, so that a
+            // wide image shows more of the box rather than the empty space beyond it.
             Preset::Fig1 => PresetSpec {
                 model: Model::Bam,
                 dim: 2,
                 phi: 0.08,
                 box_len: 512.0,
-                at: &[1000.0, 10000.0],
-                crop: Some([0.0, 0.0, 128.0, 128.0]),
+                at: &[100.0, 1000.0],
+                crop: Some([128.0, 128.0, 384.0, 384.0]),
+                camera: None,
                 slab: None,
                 out: "fig1",
             },
@@ -152,12 +157,15 @@ impl Preset {
                 box_len: 64.0,
                 at: &[100.0],
                 crop: None,
+                camera: None,
                 slab: None,
                 out: "fig6.png",
             },
-            // The gas leaves homogeneous cooling near t = 100 (E/E0 ≈ 0.1); by t = 1000 the dense
-            // regions form an interconnected network. A slab a tenth of the box thick shows it;
-            // the whole box is opaque after a few mean free paths.
+            // The gas follows Haff's law until t ≈ 200; then the mean cluster mass grows (0.8 at
+            // t = 200, 6 at t = 1000) and the energy decays more slowly than Haff's law (2.3
+            // times its value at t = 1000). The clustered picture at t = 1000: a slab of 6
+            // diameters through the middle, seen from above (the whole box is opaque after a
+            // few mean free paths and shows only its faces).
             Preset::Fig10 => PresetSpec {
                 model: Model::Ggm,
                 dim: 3,
@@ -165,10 +173,11 @@ impl Preset {
                 box_len: 120.0,
                 at: &[1000.0],
                 crop: None,
+                camera: Some([0.0, 90.0, 200.0]),
                 slab: Some(Slab {
                     axis: 2,
-                    min: 0.0,
-                    max: 12.0,
+                    min: 57.0,
+                    max: 63.0,
                 }),
                 out: "fig10.png",
             },
@@ -327,17 +336,24 @@ impl RenderArgs {
             }
             view.slab = Some(s);
         }
-        if v.yaw.is_some() || v.pitch.is_some() || v.distance.is_some() {
-            if dim != 3 {
-                return Err(usage(
-                    "--yaw, --pitch and --distance set the 3D camera; in 1D and 2D use --crop",
-                ));
-            }
+        if (v.yaw.is_some() || v.pitch.is_some() || v.distance.is_some()) && dim != 3 {
+            return Err(usage(
+                "--yaw, --pitch and --distance set the 3D camera; in 1D and 2D use --crop",
+            ));
+        }
+        let preset_camera = spec.as_ref().and_then(|s| s.camera).filter(|_| dim == 3);
+        let yaw = v.yaw.or(preset_camera.map(|c| c[0]));
+        let pitch = v.pitch.or(preset_camera.map(|c| c[1]));
+        let distance = v.distance.or(preset_camera.map(|c| c[2]));
+        if yaw.is_some() || pitch.is_some() || distance.is_some() {
             let mut camera = Camera3d::whole_box(config.box_len);
-            if let Some(yaw) = v.yaw {
-                camera.yaw = finite_angle(yaw, "--yaw")?;
+            if let Some(yaw) = yaw {
+                if !yaw.is_finite() {
+                    return Err(usage(format!("--yaw {yaw} must be a finite angle")));
+                }
+                camera.yaw = yaw.to_radians();
             }
-            if let Some(pitch) = v.pitch {
+            if let Some(pitch) = pitch {
                 if !(-90.0..=90.0).contains(&pitch) {
                     return Err(usage(format!(
                         "--pitch {pitch} must lie between -90 and 90 degrees"
@@ -345,7 +361,7 @@ impl RenderArgs {
                 }
                 camera.pitch = pitch.to_radians();
             }
-            if let Some(distance) = v.distance {
+            if let Some(distance) = distance {
                 if !(distance > 0.0 && distance.is_finite()) {
                     return Err(usage(format!(
                         "--distance {distance} must be a finite length > 0"
@@ -375,14 +391,6 @@ impl RenderArgs {
 fn is_png(path: &Path) -> bool {
     path.extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("png"))
-}
-
-fn finite_angle(degrees: f32, flag: &str) -> anyhow::Result<f32> {
-    if degrees.is_finite() {
-        Ok(degrees.to_radians())
-    } else {
-        Err(usage(format!("{flag} {degrees} must be a finite angle")))
-    }
 }
 
 /// Discs gain from supersampling only at their rims, which the shader smooths already, but the
@@ -851,7 +859,7 @@ mod tests {
         assert!(p.view.slab.is_some());
 
         let p = plan(&["--preset", "fig1"]).unwrap();
-        assert_eq!(p.times, [1000.0, 10000.0]);
+        assert_eq!(p.times, [100.0, 1000.0]);
         assert_eq!(p.target, Target::Dir("fig1".into()));
         assert_eq!(p.supersample, 2);
         assert!(p.view.camera2d.is_some());
