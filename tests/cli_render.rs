@@ -142,6 +142,28 @@ fn a_2d_picture_has_its_size_and_covers_phi_of_the_box() {
         error < 0.003,
         "covered {fraction}, expected {expected}, φ = {phi}"
     );
+    // Bigger than any device draws: refused before simulating, naming the flags.
+    let o = clump(&[
+        "render",
+        "--model",
+        "bam",
+        "--dim",
+        "2",
+        "--phi",
+        "0.1",
+        "--n",
+        "10",
+        "--at",
+        "0",
+        "--width",
+        "16384",
+        "--supersample",
+        "8",
+        "--out",
+        out.to_str().unwrap(),
+    ]);
+    assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
+    assert!(stderr(&o).contains("--supersample"), "{}", stderr(&o));
 }
 
 #[test]

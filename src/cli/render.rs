@@ -49,7 +49,7 @@ pub struct RenderArgs {
 }
 
 /// How the pictures look.
-#[derive(Args, Clone, Debug, Default)]
+#[derive(Args, Clone, Debug)]
 pub struct ViewArgs {
     /// Image width in pixels
     #[arg(long, default_value_t = 1024, value_parser = clap::value_parser!(u32).range(1..=MAX_SIDE as i64))]
@@ -86,10 +86,10 @@ pub struct ViewArgs {
     #[arg(long, value_name = "AXIS,MIN,MAX", value_parser = parse_slab)]
     pub slab: Option<Slab>,
     /// 3D camera azimuth about z, degrees from the x axis [default: 35]
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long)]
     pub yaw: Option<f32>,
     /// 3D camera elevation above the xy plane, degrees [default: 25]
-    #[arg(long, allow_negative_numbers = true)]
+    #[arg(long)]
     pub pitch: Option<f32>,
     /// 3D camera distance from the box centre, in initial diameters [default: the whole box
     /// just fits]
@@ -263,9 +263,6 @@ impl RenderArgs {
             }
             Target::File(out)
         } else {
-            if self.spacetime.is_none() {
-                check_unique_names(&times)?;
-            }
             Target::Dir(out)
         };
 
@@ -422,7 +419,7 @@ pub fn default_view(model: Model) -> View {
 
 /// `t0001000` for t = 1000, `t0000012.5` for t = 12.5: zero-padded so that names sort by time
 /// up to t = 10⁷, and the fraction written exactly (shortest round-trip digits), so that
-/// distinct times give distinct names.
+/// distinct times give distinct names (times are ≥ 0 and never -0, see [`parse_time`]).
 pub fn file_stem(t: f64) -> String {
     let digits = format!("{t}");
     let (whole, fraction) = digits.split_once('.').unwrap_or((&digits, ""));
@@ -431,20 +428,6 @@ pub fn file_stem(t: f64) -> String {
     } else {
         format!("t{whole:0>7}.{fraction}")
     }
-}
-
-fn check_unique_names(times: &[f64]) -> anyhow::Result<()> {
-    // Names are exact; only a time and a nearly equal one parsed to the same f64 could collide,
-    // and those were merged by the dedup before. Checked anyway: overwriting would lose a frame.
-    let mut names: Vec<String> = times.iter().map(|&t| file_stem(t)).collect();
-    names.sort();
-    if let Some(w) = names.windows(2).find(|w| w[0] == w[1]) {
-        return Err(usage(format!(
-            "--at gives two times with the same file name {}",
-            w[0]
-        )));
-    }
-    Ok(())
 }
 
 /// Every row of a space-time diagram is a whole snapshot held until the end (the colour range
@@ -495,8 +478,18 @@ pub fn execute(args: &RenderArgs) -> anyhow::Result<()> {
             render_spacetime(&plan, &mut sim, rows, &progress)?;
         }
         None => {
-            // The device first: without one there is no point simulating.
+            // The device first: without one, or with too small a one, there is no point
+            // simulating.
             let mut headless = Headless::new()?;
+            let max = headless.gpu().device.limits().max_texture_dimension_2d;
+            let side = plan.width.max(plan.height) as u64 * plan.supersample as u64;
+            if side > max as u64 {
+                return Err(usage(format!(
+                    "--width {} --height {} --supersample {}: this graphics device draws at most \
+                     {max} pixels a side, after supersampling; choose a smaller size or factor",
+                    plan.width, plan.height, plan.supersample
+                )));
+            }
             let mut sim = AnySimulation::new(&plan.config)?;
             render_frames(&plan, &mut sim, &mut headless, &progress)?;
         }
@@ -518,16 +511,14 @@ fn render_frames(
             Target::Dir(dir) => dir.join(format!("{}.png", file_stem(t))),
         };
         progress.message(format!("t = {t}: drawing {}", path.display()));
-        headless
-            .render_png(
-                &sim.snapshot(),
-                &plan.view,
-                plan.width,
-                plan.height,
-                plan.supersample,
-                &path,
-            )
-            .map_err(image_error)?;
+        headless.render_png(
+            &sim.snapshot(),
+            &plan.view,
+            plan.width,
+            plan.height,
+            plan.supersample,
+            &path,
+        )?;
         progress.println(format!("wrote {}", path.display()));
     }
     Ok(())
@@ -551,7 +542,7 @@ fn render_spacetime(
         advance(sim, t, progress)?;
         snapshots.push(sim.snapshot());
     }
-    let image = spacetime(&snapshots, &plan.view, plan.width).map_err(image_error)?;
+    let image = spacetime(&snapshots, &plan.view, plan.width)?;
     let path = match &plan.target {
         Target::File(file) => file.clone(),
         Target::Dir(dir) => dir.join("spacetime.png"),
@@ -591,14 +582,6 @@ fn advance(sim: &mut AnySimulation, t: f64, progress: &Progress) -> anyhow::Resu
         ));
     }
     Ok(())
-}
-
-/// Image sizes beyond the device are the user's flags, not a fault of the program.
-fn image_error(e: RenderError) -> anyhow::Error {
-    match e {
-        RenderError::ImageSize { .. } => usage(format!("--width, --height and --supersample: {e}")),
-        e => e.into(),
-    }
 }
 
 /// A spinner on a terminal; nothing otherwise.
@@ -728,7 +711,8 @@ pub fn parse_time(s: &str) -> Result<f64, String> {
         .parse()
         .map_err(|_| format!("'{s}' is not a number; give times like 0,100,1e4"))?;
     if t.is_finite() && t >= 0.0 {
-        Ok(t)
+        // -0 would be a second name for t = 0 ("t00000-0").
+        Ok(t + 0.0)
     } else {
         Err(format!("{t} is not a time; times are finite and ≥ 0"))
     }
@@ -908,6 +892,7 @@ mod tests {
         assert!(parse_time("NaN").is_err());
         assert!(parse_time("ten").is_err());
         assert_eq!(parse_time("1e3"), Ok(1000.0));
+        assert!(parse_time("-0").unwrap().is_sign_positive());
         assert!(parse_crop("0,0,1").is_err());
     }
 }
