@@ -107,11 +107,11 @@ pub enum Scale {
 /// [`PresetSpec`] for the choices.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Preset {
-    /// 2D BAM, φ = 0.08, L = 512: two late times, a quarter of the box side
+    /// 2D BAM, φ = 0.08, L = 512 at t = 100 and 1000, the central quarter of the box
     Fig1,
     /// 3D BAM, φ = 0.052, L = 64 at t = 100
     Fig6,
-    /// 3D GGM, e = 0.8, φ = 0.1, L = 120, in the clustered regime
+    /// 3D GGM, e = 0.8, φ = 0.1, L = 120 at t = 1000 (clustered), a slab seen from above
     Fig10,
 }
 
