@@ -198,21 +198,21 @@ fn several_times_give_one_file_per_time_and_3d_works() {
         .collect();
     names.sort();
     assert_eq!(names, ["t0000000.png", "t0000002.5.png", "t0000010.png"]);
+    // Merging keeps the spheres' total volume, Σσ³, so fewer and bigger spheres cover less of
+    // the picture (Σσ² falls): the drawn share must fall from one time to the next.
+    let mut drawn = Vec::new();
     for name in &names {
         let image = png(&dir.join(name));
         assert_eq!(image.dimensions(), (300, 200), "{name}");
-        let background = image.get_pixel(0, 0);
-        let drawn = image.pixels().filter(|p| *p != background).count();
-        assert!(drawn > 300 * 200 / 10, "{name}: only {drawn} pixels drawn");
+        let background = *image.get_pixel(0, 0);
+        let share = image.pixels().filter(|&&p| p != background).count() as f64 / 60_000.0;
+        drawn.push(share);
     }
-    // Aggregation: the last picture holds fewer, bigger spheres, so more distinct colours.
-    let colours = |name: &str| {
-        let mut c: Vec<[u8; 4]> = png(&dir.join(name)).pixels().map(|p| p.0).collect();
-        c.sort();
-        c.dedup();
-        c.len()
-    };
-    assert!(colours("t0000010.png") > 50);
+    assert!(drawn[2] > 0.05, "too little drawn: {drawn:?}");
+    assert!(
+        drawn[0] > drawn[1] && drawn[1] > drawn[2],
+        "drawn share at t = 0, 2.5, 10: {drawn:?}"
+    );
 }
 
 #[test]
