@@ -2,7 +2,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use clump::cli::run::Interrupted;
-use clump::cli::{Cli, Command, UsageError, bench, run};
+use clump::cli::{Cli, Command, UsageError, analyze, bench, render, run};
 use clump::explorer::{self, ExploreArgs};
 
 fn main() -> ExitCode {
@@ -10,6 +10,8 @@ fn main() -> ExitCode {
     let result = match &cli.command {
         Some(Command::Run(args)) => run::execute(args).map(|_| ()),
         Some(Command::Bench(args)) => bench::execute(args),
+        Some(Command::Render(args)) => render::execute(args),
+        Some(Command::Analyze(args)) => analyze(args),
         Some(Command::Explore(args)) => explorer::execute(args),
         // With no subcommand clump opens the explorer on its default system.
         None => explorer::execute(&ExploreArgs::defaults()),

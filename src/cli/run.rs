@@ -9,6 +9,7 @@ use clap::Args;
 use indicatif::{ProgressBar, ProgressStyle};
 use serde::{Deserialize, Serialize};
 
+use super::render::{SnapshotWriter, parse_time};
 use super::{ClusterArgs, ModelArgs, usage};
 use crate::io::{TimeseriesWriter, checkpoint, write_json_atomically};
 use crate::observe::{self, ClusterDefinition, log_schedule};
@@ -45,6 +46,10 @@ pub struct RunArgs {
     /// Continue the run in DIR from its checkpoint (all other settings come from it)
     #[arg(long, value_name = "DIR")]
     pub resume: Option<PathBuf>,
+    /// Also write DIR/snapshots/t<time>.xyz (extended XYZ) and, in 2D and 3D, t<time>.png at
+    /// these times, comma-separated; the time series is unchanged
+    #[arg(long, value_delimiter = ',', value_parser = parse_time, value_name = "T,...")]
+    pub snapshots: Vec<f64>,
 }
 
 /// Everything that defines a run, as recorded in `summary.json`.
@@ -56,6 +61,8 @@ pub struct RunPlan {
     pub t_first: f64,
     pub samples_per_decade: u32,
     pub clusters: ClusterDefinition,
+    /// Times of snapshot files (sorted, within [0, t_end]).
+    pub snapshots: Vec<f64>,
 }
 
 #[derive(Debug, Serialize)]
@@ -79,7 +86,8 @@ pub struct Summary {
 /// Where a run stands: what a checkpoint adds to the engine state.
 #[derive(Clone, Copy, Debug, Serialize, Deserialize)]
 struct Progress {
-    next_sample: usize,
+    /// Index of the next stop (sample or snapshot) in the run's merged schedule.
+    next_stop: usize,
     initial_energy: Option<f64>,
     /// Length of timeseries.csv when the checkpoint was taken; rows after it are rewritten.
     csv_bytes: u64,
@@ -88,7 +96,7 @@ struct Progress {
 
 /// A checkpoint's content. The plan goes as a tuple: the binary format has no `flatten`.
 type CheckpointParts = (
-    (SimConfig, f64, f64, u32, ClusterDefinition),
+    (SimConfig, f64, f64, u32, ClusterDefinition, Vec<f64>),
     AnySimulation,
     Progress,
 );
@@ -157,12 +165,21 @@ impl RunArgs {
             )));
         }
         let clusters = self.clusters.definition(sim.dim)?;
+        let mut snapshots = self.snapshots.clone();
+        snapshots.sort_by(f64::total_cmp);
+        snapshots.dedup();
+        if let Some(&t) = snapshots.last().filter(|&&t| t > t_end) {
+            return Err(usage(format!(
+                "--snapshots {t} is after --t-end {t_end}; snapshot times lie between 0 and t_end"
+            )));
+        }
         Ok(RunPlan {
             sim,
             t_end,
             t_first: self.t_first,
             samples_per_decade: self.samples_per_decade,
             clusters,
+            snapshots,
         })
     }
 }
@@ -238,7 +255,7 @@ pub fn run_plan_with(plan: &RunPlan, out: &Path, options: RunOptions) -> anyhow:
     })?;
     let sim = AnySimulation::new(&plan.sim)?;
     let progress = Progress {
-        next_sample: 0,
+        next_stop: 0,
         initial_energy: None,
         csv_bytes: 0,
         wall_seconds: 0.0,
@@ -256,7 +273,7 @@ pub fn resume(dir: &Path, options: RunOptions) -> anyhow::Result<Summary> {
             dir.display()
         )));
     }
-    let ((sim_config, t_end, t_first, samples_per_decade, clusters), sim, progress): CheckpointParts =
+    let ((sim_config, t_end, t_first, samples_per_decade, clusters, snapshots), sim, progress): CheckpointParts =
         checkpoint::read(&path).map_err(|e| usage(e.to_string()))?;
     sim.validate().map_err(|why| {
         usage(format!(
@@ -270,6 +287,7 @@ pub fn resume(dir: &Path, options: RunOptions) -> anyhow::Result<Summary> {
         t_first,
         samples_per_decade,
         clusters,
+        snapshots,
     };
     let writer = TimeseriesWriter::resume(&dir.join("timeseries.csv"), progress.csv_bytes)
         .map_err(|e| {
@@ -294,6 +312,7 @@ fn save_checkpoint(
             plan.t_first,
             plan.samples_per_decade,
             &plan.clusters,
+            &plan.snapshots,
         ),
         sim,
         progress,
@@ -314,23 +333,40 @@ fn drive(
     let started = Instant::now();
     let mut last_checkpoint = Instant::now();
     let schedule = log_schedule(plan.t_first, plan.t_end, plan.samples_per_decade);
+    let stops = merge_stops(&schedule, &plan.snapshots);
+    let mut snapshot_writer = if plan.snapshots.is_empty() {
+        None
+    } else {
+        Some(SnapshotWriter::new(&out.join("snapshots"), &plan.sim)?)
+    };
     let bar = if options.show_progress {
-        let bar = ProgressBar::new(schedule.len() as u64);
+        let bar = ProgressBar::new(stops.len() as u64);
         bar.set_style(
-            ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} samples {msg}")
+            ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} stops {msg}")
                 .expect("the progress template is valid")
                 .progress_chars("=> "),
         );
-        bar.set_position(progress.next_sample as u64);
+        bar.set_position(progress.next_stop as u64);
         bar
     } else {
         ProgressBar::hidden()
     };
     let wall = |progress: &Progress| progress.wall_seconds + started.elapsed().as_secs_f64();
     let mut stopped_early = None;
-    while let Some(&t) = schedule.get(progress.next_sample) {
+    while let Some(stop) = stops.get(progress.next_stop) {
+        let t = stop.t;
         match sim.advance_until(t, EVENTS_PER_SLICE) {
+            Ok(true) if !stop.sample => {
+                if let Some(w) = &mut snapshot_writer {
+                    w.write(&sim.snapshot())?;
+                }
+                progress.next_stop += 1;
+                bar.inc(1);
+            }
             Ok(true) => {
+                if let (true, Some(w)) = (stop.snapshot, &mut snapshot_writer) {
+                    w.write(&sim.snapshot())?;
+                }
                 // Taken from the first row itself, so that its energy ratio is exactly 1.
                 let e0 = *progress
                     .initial_energy
@@ -346,7 +382,7 @@ fn drive(
                         "{why}; the run is stopped, its output kept (please report this)"
                     );
                 }
-                progress.next_sample += 1;
+                progress.next_stop += 1;
                 progress.csv_bytes = writer.bytes()?;
                 bar.set_message(format!("t = {t:.3e}, {} collisions", row.collisions));
                 bar.inc(1);
@@ -400,8 +436,49 @@ fn drive(
     bar.finish_and_clear();
     if let Some(reason) = &stopped_early {
         eprintln!("note: stopped at t = {:.6e}: {reason}", sim.time());
+        if plan.snapshots.last().is_some_and(|&t| t > sim.time()) {
+            eprintln!(
+                "note: no snapshots were written after t = {:.6e}",
+                sim.time()
+            );
+        }
     }
     write_summary(plan, out, &sim, wall(&progress), stopped_early)
+}
+
+/// A time the run stops at: a sample of the time series, a snapshot, or both.
+struct Stop {
+    t: f64,
+    sample: bool,
+    snapshot: bool,
+}
+
+/// The sample and snapshot times (both sorted) in one sorted list, a time in both once. The
+/// extra stops leave the time series unchanged bit for bit: every event happens at its own
+/// time whatever the clock is stopped at in between.
+fn merge_stops(samples: &[f64], snapshots: &[f64]) -> Vec<Stop> {
+    let mut stops: Vec<Stop> = samples
+        .iter()
+        .map(|&t| Stop {
+            t,
+            sample: true,
+            snapshot: false,
+        })
+        .collect();
+    for &t in snapshots {
+        match stops.binary_search_by(|s| s.t.total_cmp(&t)) {
+            Ok(i) => stops[i].snapshot = true,
+            Err(i) => stops.insert(
+                i,
+                Stop {
+                    t,
+                    sample: false,
+                    snapshot: true,
+                },
+            ),
+        }
+    }
+    stops
 }
 
 fn write_summary(

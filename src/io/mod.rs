@@ -1,8 +1,9 @@
-//! Input and output files: the time series as CSV, the run's record as JSON, checkpoints and
-//! presets.
+//! Input and output files: the time series as CSV, the run's record as JSON, checkpoints,
+//! presets, and snapshots as extended XYZ.
 
 pub mod checkpoint;
 pub mod preset;
+pub mod xyz;
 
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
