@@ -252,3 +252,76 @@ fn an_out_directory_with_results_is_kept_unless_forced() {
     let result = run_into(&file, GGM_2D);
     assert_eq!(result.status.code(), Some(2));
 }
+
+#[test]
+fn presets_run_and_bad_presets_are_refused() {
+    let out = scratch("preset");
+    let o = out.to_str().unwrap();
+    let ok = clump(&[
+        "run",
+        "--preset",
+        "aggregation-1d",
+        "--t-end",
+        "5",
+        "--out",
+        o,
+        "--quiet",
+    ]);
+    assert!(
+        ok.status.success(),
+        "{}",
+        String::from_utf8_lossy(&ok.stderr)
+    );
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("\"dim\": 1"));
+    let bad = scratch("bad-preset.toml");
+    let cases = [
+        (
+            "description = \"x\"\nmodel = \"ggm\"\ndim = 2\nphi = 0.3\nn = 100\nrestitution = 0.5\n",
+            "restitution",
+        ),
+        (
+            "description = \"x\"\nmodel = \"ggm\"\ndim = 2\nphi = 1.3\nn = 100\n",
+            "--phi",
+        ),
+        (
+            "description = \"x\"\nmodel = \"gas\"\ndim = 2\nphi = 0.3\nn = 100\n",
+            "gas",
+        ),
+        ("model = \"ggm\" dim = 2", "line 1"),
+    ];
+    for (text, expected) in cases {
+        std::fs::write(&bad, text).unwrap();
+        let run_out = scratch("preset-bad-out");
+        let result = clump(&[
+            "run",
+            "--preset",
+            bad.to_str().unwrap(),
+            "--t-end",
+            "1",
+            "--out",
+            run_out.to_str().unwrap(),
+        ]);
+        let stderr = String::from_utf8_lossy(&result.stderr);
+        assert_eq!(result.status.code(), Some(2), "{text}: {stderr}");
+        assert!(
+            stderr.contains(expected),
+            "{text}: message lacks {expected}: {stderr}"
+        );
+    }
+    let both = clump(&[
+        "run", "--preset", "fig1", "--phi", "0.2", "--t-end", "1", "--out", o,
+    ]);
+    assert_eq!(both.status.code(), Some(2));
+    let unknown = clump(&[
+        "run",
+        "--preset",
+        "no-such-preset",
+        "--t-end",
+        "1",
+        "--out",
+        o,
+    ]);
+    assert_eq!(unknown.status.code(), Some(2));
+    assert!(String::from_utf8_lossy(&unknown.stderr).contains("no-such-preset"));
+}

@@ -2,6 +2,7 @@
 //! and damaged bytes.
 
 use clump::io::checkpoint;
+use clump::io::preset::{KEYS, Preset};
 use clump::sim::collide::{bounce, contact_time, merge};
 use clump::sim::vector::{add_scaled, dot, norm2};
 use clump::sim::{
@@ -71,6 +72,23 @@ proptest! {
             prop_assert!((m.mass * m.offset_from_i[k] - mj * dr[k]).abs() < 1e-12 * m.mass * 10.0);
         }
         prop_assert!(m.energy_loss >= 0.0);
+    }
+
+    /// Arbitrary text never makes the preset parser panic.
+    #[test]
+    fn random_presets_are_refused_without_panic(text in "(?s).{0,300}") {
+        let _ = Preset::parse(&text, "fuzz.toml");
+    }
+
+    /// Presets built from plausible keys with arbitrary values: accepted or refused, never a
+    /// panic.
+    #[test]
+    fn plausible_presets_never_panic(
+        keys in prop::collection::vec(prop::sample::select(KEYS.to_vec()), 0..8),
+        values in prop::collection::vec(prop::sample::select(vec!["1", "-3", "0.5", "nan", "inf", "\"bam\"", "\"ggm\"", "1e400", "[1]", "true", "\"mass\""]), 8),
+    ) {
+        let text: String = keys.iter().zip(&values).map(|(k, v)| format!("{k} = {v}\n")).collect();
+        let _ = Preset::parse(&text, "fuzz.toml");
     }
 
     /// Arbitrary bytes never make the checkpoint reader panic.

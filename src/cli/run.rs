@@ -11,12 +11,17 @@ use serde::{Deserialize, Serialize};
 
 use super::render::{SnapshotWriter, parse_time};
 use super::{ClusterArgs, ModelArgs, usage};
+use crate::io::preset::Preset;
 use crate::io::{TimeseriesWriter, checkpoint, write_json_atomically};
 use crate::observe::{self, ClusterDefinition, log_schedule};
 use crate::sim::{AnySimulation, Counters, SimConfig, SimError};
 
 #[derive(Args, Clone, Debug)]
 pub struct RunArgs {
+    /// A built-in preset (see `clump explore --help`) or a preset file, instead of the model
+    /// flags; its t-end applies unless --t-end is given
+    #[arg(long, value_name = "NAME|FILE")]
+    pub preset: Option<String>,
     #[command(flatten)]
     pub model: ModelArgs,
     #[command(flatten)]
@@ -145,9 +150,27 @@ impl RunArgs {
     }
 
     pub fn plan(&self) -> anyhow::Result<RunPlan> {
-        let sim = self.model.to_config()?;
+        let (sim, preset_t_end) = match &self.preset {
+            None => (self.model.to_config()?, None),
+            Some(name) => {
+                let m = &self.model;
+                if m.model.is_some()
+                    || m.dim.is_some()
+                    || m.phi.is_some()
+                    || m.n.is_some()
+                    || m.box_len.is_some()
+                {
+                    return Err(usage(
+                        "--preset gives the whole system; drop --model, --dim, --phi, --n and --box",
+                    ));
+                }
+                let preset = Preset::load(name).map_err(|e| usage(format!("--preset: {e}")))?;
+                (preset.config()?, preset.t_end)
+            }
+        };
         let t_end = self
             .t_end
+            .or(preset_t_end)
             .ok_or_else(|| usage("--t-end is required: the time to run to"))?;
         if !(t_end > 0.0 && t_end.is_finite()) {
             return Err(usage(format!("--t-end {t_end} must be a finite time > 0")));
@@ -216,7 +239,11 @@ pub fn execute(args: &RunArgs) -> anyhow::Result<Summary> {
     };
     install_stop_handler();
     if let Some(dir) = &args.resume {
-        if args.model.model.is_some() || args.t_end.is_some() || args.out.is_some() {
+        if args.model.model.is_some()
+            || args.preset.is_some()
+            || args.t_end.is_some()
+            || args.out.is_some()
+        {
             return Err(usage(
                 "--resume takes the whole configuration from the checkpoint; drop the other run flags",
             ));
