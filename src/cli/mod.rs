@@ -1,6 +1,7 @@
 //! The command line: argument types shared by the subcommands, and their validation.
 
 pub mod bench;
+pub mod ensemble;
 pub mod run;
 
 use clap::{Args, Parser, Subcommand};

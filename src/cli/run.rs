@@ -37,6 +37,14 @@ pub struct RunArgs {
     /// Never show a progress bar
     #[arg(long)]
     pub quiet: bool,
+    /// Run K independent seeds (seed, seed+1, ...) in parallel into DIR/run-NNN/ and average
+    /// them into DIR/ensemble.csv
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    pub runs: Option<u64>,
+    /// With --runs: the first run index J, so that the runs are run-J.. with seeds seed+J..
+    /// (slices of one ensemble for job arrays; `clump analyze DIR` merges them)
+    #[arg(long, value_name = "J", default_value_t = 0, requires = "runs")]
+    pub run_offset: u64,
 }
 
 /// Everything that defines a run, as recorded in `summary.json`.
@@ -66,6 +74,9 @@ pub struct Summary {
     pub bytes_per_particle: f64,
     /// Why the run ended before t_end, if it did.
     pub stopped_early: Option<String>,
+    /// The run's index in its ensemble (`--runs`); absent for a single run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub run_index: Option<u64>,
 }
 
 impl RunArgs {
@@ -125,19 +136,32 @@ pub fn prepare_out_dir(dir: &Path, force: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub fn execute(args: &RunArgs) -> anyhow::Result<Summary> {
+pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
     let plan = args.plan()?;
     let out = args
         .out
         .clone()
         .ok_or_else(|| usage("--out is required: the output directory"))?;
+    if let Some(runs) = args.runs {
+        return super::ensemble::execute(args, &plan, &out, runs);
+    }
     prepare_out_dir(&out, args.force)?;
     let show_progress = !args.quiet && std::io::stderr().is_terminal();
-    run_plan(&plan, &out, show_progress)
+    run_plan(&plan, &out, show_progress).map(|_| ())
 }
 
 /// Runs `plan` into `out` (which must exist).
 pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Result<Summary> {
+    run_plan_as(plan, out, show_progress, None)
+}
+
+/// [`run_plan`] for run `run_index` of an ensemble, which `summary.json` records.
+pub fn run_plan_as(
+    plan: &RunPlan,
+    out: &Path,
+    show_progress: bool,
+    run_index: Option<u64>,
+) -> anyhow::Result<Summary> {
     let csv_path = out.join("timeseries.csv");
     let mut writer = TimeseriesWriter::create(&csv_path).map_err(|e| {
         usage(format!(
@@ -170,7 +194,7 @@ pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Resu
                 break;
             }
             Err(e) => {
-                write_summary(plan, out, &sim, started, Some(e.to_string()))?;
+                write_summary(plan, out, &sim, started, Some(e.to_string()), run_index)?;
                 return Err(e.into());
             }
         }
@@ -180,10 +204,11 @@ pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Resu
         progress.inc(1);
     }
     progress.finish_and_clear();
-    if let Some(reason) = &stopped_early {
+    // Members of an ensemble say so in the ensemble's progress line instead.
+    if let (Some(reason), None) = (&stopped_early, run_index) {
         eprintln!("note: stopped at t = {:.6e}: {reason}", sim.time());
     }
-    write_summary(plan, out, &sim, started, stopped_early)
+    write_summary(plan, out, &sim, started, stopped_early, run_index)
 }
 
 fn write_summary(
@@ -192,6 +217,7 @@ fn write_summary(
     sim: &AnySimulation,
     started: Instant,
     stopped_early: Option<String>,
+    run_index: Option<u64>,
 ) -> anyhow::Result<Summary> {
     let wall_seconds = started.elapsed().as_secs_f64();
     let counters = sim.counters();
@@ -209,6 +235,7 @@ fn write_summary(
         final_particles: sim.measure().n_particles,
         bytes_per_particle: sim.bytes() as f64 / plan.sim.n as f64,
         stopped_early,
+        run_index,
     };
     write_json_atomically(&out.join("summary.json"), &summary)?;
     Ok(summary)

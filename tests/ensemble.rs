@@ -1,0 +1,154 @@
+//! `clump run --runs K [--run-offset J]`: ensembles of independent seeds.
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+fn clump(args: &[&str]) -> Output {
+    Command::new(env!("CARGO_BIN_EXE_clump"))
+        .args(args)
+        .output()
+        .expect("clump runs")
+}
+
+fn scratch(name: &str) -> PathBuf {
+    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join("ensemble")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&dir);
+    dir
+}
+
+/// A small 2D aggregation run (seed 7 unless `extra` gives one) that merges most of its
+/// particles.
+fn run(out: &Path, extra: &[&str]) -> Output {
+    let mut args = vec![
+        "run", "--model", "bam", "--dim", "2", "--phi", "0.2", "--n", "3000", "--t-end", "50",
+        "--out",
+    ];
+    if !extra.contains(&"--seed") {
+        args.extend(["--seed", "7"]);
+    }
+    args.insert(
+        args.iter().position(|a| *a == "--out").unwrap() + 1,
+        out.to_str().unwrap(),
+    );
+    args.extend_from_slice(extra);
+    clump(&args)
+}
+
+fn ok(output: &Output) {
+    assert!(
+        output.status.success(),
+        "clump failed: {}",
+        String::from_utf8_lossy(&output.stderr)
+    );
+}
+
+fn bytes(path: PathBuf) -> Vec<u8> {
+    std::fs::read(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()))
+}
+
+fn summary(dir: &Path) -> serde_json::Value {
+    serde_json::from_slice(&bytes(dir.join("summary.json"))).unwrap()
+}
+
+#[test]
+fn ensemble_members_are_the_single_runs_of_their_seeds() {
+    let (ens, single, next) = (scratch("members"), scratch("single"), scratch("single-8"));
+    let output = run(&ens, &["--runs", "2"]);
+    ok(&output);
+    ok(&run(&single, &["--quiet"]));
+    ok(&run(&next, &["--quiet", "--seed", "8"]));
+    assert_eq!(
+        bytes(ens.join("run-000/timeseries.csv")),
+        bytes(single.join("timeseries.csv"))
+    );
+    assert_eq!(
+        bytes(ens.join("run-001/timeseries.csv")),
+        bytes(next.join("timeseries.csv"))
+    );
+    let s = summary(&ens.join("run-001"));
+    assert_eq!(s["run_index"], 1);
+    assert_eq!(s["seed"], 8);
+    assert!(
+        summary(&single).get("run_index").is_none(),
+        "a single run has no run index"
+    );
+    // Not a terminal: one progress line per finished run.
+    let stderr = String::from_utf8_lossy(&output.stderr);
+    assert_eq!(stderr.matches(": seed ").count(), 2, "{stderr}");
+}
+
+#[test]
+fn a_slice_reproduces_its_members_and_the_ensemble_has_errors() {
+    let (whole, slice) = (scratch("whole"), scratch("slice"));
+    ok(&run(&whole, &["--runs", "3", "--quiet"]));
+    ok(&run(
+        &slice,
+        &["--runs", "1", "--run-offset", "2", "--quiet"],
+    ));
+    assert_eq!(
+        bytes(whole.join("run-002/timeseries.csv")),
+        bytes(slice.join("run-002/timeseries.csv"))
+    );
+    assert!(!slice.join("run-000").exists());
+    assert_eq!(summary(&slice.join("run-002"))["run_index"], 2);
+
+    let csv = String::from_utf8(bytes(whole.join("ensemble.csv"))).unwrap();
+    let header: Vec<&str> = csv.lines().next().unwrap().split(',').collect();
+    for column in [
+        "t",
+        "energy_ratio",
+        "energy_ratio_err",
+        "mean_mass_err",
+        "runs",
+    ] {
+        assert!(
+            header.contains(&column),
+            "ensemble.csv lacks {column}: {header:?}"
+        );
+    }
+    let runs = header.iter().position(|c| *c == "runs").unwrap();
+    let err = header.iter().position(|c| *c == "mean_mass_err").unwrap();
+    let last: Vec<f64> = csv
+        .lines()
+        .last()
+        .unwrap()
+        .split(',')
+        .map(|v| v.parse().unwrap())
+        .collect();
+    assert_eq!(last[runs], 3.0);
+    assert!(
+        last[err] > 0.0,
+        "three different seeds differ at late times"
+    );
+
+    // A further slice may join the directory of the others.
+    ok(&run(
+        &slice,
+        &["--runs", "1", "--run-offset", "0", "--quiet"],
+    ));
+    assert_eq!(
+        bytes(whole.join("run-000/timeseries.csv")),
+        bytes(slice.join("run-000/timeseries.csv"))
+    );
+}
+
+#[test]
+fn occupied_runs_and_bad_counts_are_refused() {
+    let dir = scratch("occupied");
+    ok(&run(&dir, &["--runs", "1", "--quiet"]));
+    let again = run(&dir, &["--runs", "1", "--quiet"]);
+    assert_eq!(again.status.code(), Some(2));
+    let message = String::from_utf8_lossy(&again.stderr);
+    assert!(
+        message.contains("run-000") && message.contains("--force"),
+        "{message}"
+    );
+    ok(&run(&dir, &["--runs", "1", "--quiet", "--force"]));
+
+    for bad in [&["--runs", "0"][..], &["--run-offset", "1"][..]] {
+        let output = run(&scratch("bad"), bad);
+        assert_eq!(output.status.code(), Some(2), "{bad:?}");
+    }
+}
