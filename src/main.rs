@@ -1,13 +1,14 @@
 use std::process::ExitCode;
 
 use clap::Parser;
-use clump::cli::{Cli, Command, UsageError, bench, run};
+use clump::cli::{Cli, Command, UsageError, bench, paper, run};
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Run(args)) => run::execute(args).map(|_| ()),
         Some(Command::Bench(args)) => bench::execute(args),
+        Some(Command::Paper(args)) => paper::execute(args),
         None => {
             eprintln!("clump: give a subcommand; see `clump --help`");
             return ExitCode::from(2);

@@ -2,6 +2,7 @@
 
 pub mod bench;
 pub mod ensemble;
+pub mod paper;
 pub mod run;
 
 use clap::{Args, Parser, Subcommand};
@@ -23,6 +24,9 @@ pub enum Command {
     Run(run::RunArgs),
     /// Measure engine throughput on the standard systems.
     Bench(bench::BenchArgs),
+    /// Reproduce a table or figure of the paper: run its ensembles, analyse them, and write
+    /// OUT/TARGET.md with the figures.
+    Paper(paper::PaperArgs),
 }
 
 /// Bad input: reported as one sentence with exit status 2.

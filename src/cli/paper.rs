@@ -1,0 +1,782 @@
+//! `clump paper TARGET --scale quick|paper`: reproduce a table or figure of the paper.
+//!
+//! A target (`assets/paper/*.toml`, see [`preset`]) lists the systems the paper used. Each
+//! system becomes an ensemble of independent runs ([`super::ensemble`]), all runs of all
+//! systems share the cores, and each ensemble is analysed exactly as `clump analyze` does
+//! (its files land in `OUT/runs/<system>/analysis/`). The results are written as
+//! `OUT/TARGET.md`, our exponents with their errors next to the paper's numbers, with the
+//! target's figures in `OUT/TARGET/`. Finished runs of the same plan are kept, so an
+//! interrupted reproduction resumes and targets that share a system (Table I and Figs. 2–5)
+//! share its runs.
+pub mod chart;
+pub mod preset;
+
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::Context;
+use clap::Args;
+use plotters::prelude::SeriesLabelPosition;
+use rayon::prelude::*;
+
+use self::chart::{BLACK_LINE, Chart, PALETTE, Series, power_law};
+use self::preset::{Case, Figure, FigureKind, Guide, Scale, Target};
+use super::ensemble::{Existing, Progress, run_ensemble};
+use crate::analysis::exponents::{Analysis, DEFAULT_MIN_PARTICLES, DEFAULT_WINDOW};
+use crate::analysis::{AnalysisOptions, AnalyzeArgs, Ensemble, analyze, run_analyze};
+use crate::sim::Model;
+
+#[derive(Args, Clone, Debug)]
+pub struct PaperArgs {
+    /// table1, table2, fig2, fig3, fig4, fig5, fig7, fig8, fig9, fig11, fig12, or the path of a
+    /// target file (.toml) of the same form
+    #[arg(value_name = "TARGET")]
+    pub target: String,
+    /// quick: smaller systems and fewer runs; paper: the paper's N, L and number of runs
+    #[arg(long, value_enum, default_value_t = Scale::Quick)]
+    pub scale: Scale,
+    /// Output directory [default: out/paper-SCALE]
+    #[arg(long, value_name = "OUT")]
+    pub out: Option<PathBuf>,
+    /// Number of runs per system, overriding the target's
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..))]
+    pub runs: Option<u64>,
+    /// Seed of run 0 of every system; run j uses seed + j
+    #[arg(long, default_value_t = 1)]
+    pub seed: u64,
+    /// No progress output
+    #[arg(long)]
+    pub quiet: bool,
+    /// Check the target and list its systems without running anything
+    #[arg(long)]
+    pub dry_run: bool,
+}
+
+/// What one system's ensemble gave.
+struct Outcome {
+    ensemble: Ensemble,
+    /// The analysis, or why it failed (too short a scaling range, say).
+    analysis: Result<Analysis, String>,
+    dir: PathBuf,
+}
+
+pub fn execute(args: &PaperArgs) -> anyhow::Result<()> {
+    let target = preset::load(&args.target, args.scale, args.runs, args.seed)?;
+    if args.dry_run {
+        println!("{}: {} ({} scale)", target.source, target.title, args.scale);
+        for case in &target.cases {
+            let s = &case.plan.sim;
+            println!(
+                "  {}: {:?} d = {} φ = {:.4} N = {} L = {:.1} e = {} runs = {} t_end = {:e}",
+                case.label, s.model, s.dim, s.phi, s.n, s.box_len, s.e, case.runs, case.plan.t_end
+            );
+        }
+        return Ok(());
+    }
+    let out = args
+        .out
+        .clone()
+        .unwrap_or_else(|| PathBuf::from(format!("out/paper-{}", args.scale)));
+    let target_dir = out.join(&target.name);
+    let runs_dir = out.join("runs");
+    super::run::prepare_out_dir(&target_dir, true)?;
+    let started = Instant::now();
+
+    let total: u64 = target.cases.iter().map(|c| c.runs).sum();
+    let progress = Progress::new(total, args.quiet);
+    // All runs of all systems go on one pool: nested parallel iterators keep every core busy
+    // even where a system has fewer runs than there are cores.
+    let ensembles: Vec<anyhow::Result<Ensemble>> = target
+        .cases
+        .par_iter()
+        .map(|case| {
+            run_ensemble(
+                &case.plan,
+                &runs_dir.join(&case.slug),
+                0..case.runs,
+                Existing::Reuse,
+                &progress,
+            )
+        })
+        .collect();
+    progress.finish();
+
+    let mut outcomes = Vec::new();
+    for (case, ensemble) in target.cases.iter().zip(ensembles) {
+        let ensemble = ensemble.with_context(|| format!("{}: {}", target.name, case.label))?;
+        let dir = runs_dir.join(&case.slug);
+        if !args.quiet {
+            println!("== {} ({})", case.label, dir.display());
+        }
+        let analysis = analyse(&ensemble, &dir);
+        if let Err(message) = &analysis {
+            eprintln!("note: {}: no exponents: {message}", case.label);
+        }
+        outcomes.push(Outcome {
+            ensemble,
+            analysis,
+            dir,
+        });
+    }
+
+    let mut notes = Vec::new();
+    for fig in &target.figures {
+        if let Some(note) = draw_figure(fig, &target, &outcomes, &target_dir)? {
+            notes.push(note);
+        }
+    }
+    let report = markdown(
+        &target,
+        &outcomes,
+        args,
+        started.elapsed().as_secs_f64(),
+        &notes,
+    );
+    let md_path = out.join(format!("{}.md", target.name));
+    std::fs::write(&md_path, &report)
+        .with_context(|| format!("cannot write {}", md_path.display()))?;
+    println!("{}", results_table(&target, &outcomes));
+    println!(
+        "wrote {} ({:.0} s)",
+        md_path.display(),
+        started.elapsed().as_secs_f64()
+    );
+    Ok(())
+}
+
+/// The ensemble's exponents, with `clump analyze`'s files (tables, exponents.json, figures)
+/// written into `dir/analysis`.
+fn analyse(ensemble: &Ensemble, dir: &Path) -> Result<Analysis, String> {
+    let options = AnalysisOptions::default();
+    let args = AnalyzeArgs {
+        dirs: ensemble.run_dirs.clone(),
+        out: Some(dir.join("analysis")),
+        dim: options.dim.map(|d| d as u8),
+        window: DEFAULT_WINDOW,
+        theta_range: None,
+        theta_time: None,
+        zeta_range: None,
+        zeta_time: None,
+        min_particles: DEFAULT_MIN_PARTICLES,
+        no_plots: false,
+    };
+    run_analyze(&args).map_err(|e| e.to_string())?;
+    // The curves behind the report, for the figures that combine several systems.
+    analyze(ensemble, &options).map_err(|e| e.to_string())
+}
+
+/// Samples (t, y) of an ensemble-mean column with t > 0 and y > 0, for log-log plots, while
+/// at least as many particles remain as the analysis needs: later samples are finite-size
+/// effects (a handful of clusters), which the paper leaves out too.
+fn mean_curve(ensemble: &Ensemble, column: &str) -> Vec<(f64, f64)> {
+    let (Some(t), Some(y), Some(n)) = (
+        ensemble.column_index("t"),
+        ensemble.column_index(column),
+        ensemble.column_index("n_particles"),
+    ) else {
+        return Vec::new();
+    };
+    (0..ensemble.num_samples())
+        .filter(|&i| ensemble.mean[n][i] >= DEFAULT_MIN_PARTICLES)
+        .map(|i| (ensemble.mean[t][i], ensemble.mean[y][i]))
+        .filter(|&(t, y)| t > 0.0 && y > 0.0 && y.is_finite())
+        .collect()
+}
+
+fn cpy(dim: usize) -> f64 {
+    2.0 * dim as f64 / (dim as f64 + 2.0)
+}
+
+/// Draws one figure of the target; returns a note when it could not be drawn.
+fn draw_figure(
+    fig: &Figure,
+    target: &Target,
+    outcomes: &[Outcome],
+    target_dir: &Path,
+) -> anyhow::Result<Option<String>> {
+    let path = target_dir.join(&fig.file);
+    let chart = match fig.kind {
+        FigureKind::Energy | FigureKind::Mass => time_figure(fig, target, outcomes),
+        FigureKind::ThetaI | FigureKind::ZetaI => instantaneous_figure(fig, target, outcomes),
+        FigureKind::Exponents | FigureKind::Z => phi_figure(fig, target, outcomes),
+        FigureKind::EnergyFit | FigureKind::MassFit | FigureKind::VrmsMass => {
+            let case = fig.cases[0];
+            let name = fig
+                .kind
+                .single_case_file()
+                .expect("single-case kinds have a file");
+            let from = outcomes[case].dir.join("analysis").join(name);
+            if outcomes[case].analysis.is_err() || !from.is_file() {
+                return Ok(Some(format!(
+                    "{}: not drawn, the analysis of '{}' failed",
+                    fig.file, target.cases[case].label
+                )));
+            }
+            std::fs::copy(&from, &path)
+                .with_context(|| format!("cannot copy {} to {}", from.display(), path.display()))?;
+            return Ok(None);
+        }
+    };
+    match chart {
+        Some(chart) => {
+            chart.write(&path)?;
+            Ok(None)
+        }
+        None => Ok(Some(format!(
+            "{}: not drawn, no case shown has exponents",
+            fig.file
+        ))),
+    }
+}
+
+/// E(t)/E(0) or m(t) of every case shown, with power-law guides.
+fn time_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> Option<Chart> {
+    let energy = fig.kind == FigureKind::Energy;
+    let (column, y_label) = if energy {
+        ("energy_ratio", "E(t) / E(0)")
+    } else {
+        ("mean_mass", "mean mass m  (units of σᵈ)")
+    };
+    let mut chart = Chart::new(&fig.title, "t  (units of σ√(m₀/kT₀))", y_label, true);
+    chart.legend = if energy {
+        SeriesLabelPosition::LowerLeft
+    } else {
+        SeriesLabelPosition::UpperLeft
+    };
+    let mut first_anchor = None;
+    for (k, &c) in fig.cases.iter().enumerate() {
+        let (case, outcome) = (&target.cases[c], &outcomes[c]);
+        let color = PALETTE[k % PALETTE.len()];
+        let data = mean_curve(&outcome.ensemble, column);
+        if data.is_empty() {
+            continue;
+        }
+        chart
+            .series
+            .push(Series::markers(case.label.clone(), data.clone(), color).sized(2));
+        // Guides run through the end of the fit range if there is one, else through the
+        // sample three quarters along the run in ln t.
+        let (anchor, fit_start) = match &outcome.analysis {
+            Ok(a) => {
+                let rows = if energy {
+                    &a.curves.theta_rows
+                } else {
+                    &a.curves.zeta_rows
+                };
+                let (first, last) = (rows[0], rows[rows.len() - 1]);
+                let y = if energy {
+                    a.curves.energy[last]
+                } else {
+                    a.curves.mass[last]
+                };
+                ((a.curves.t[last], y), a.curves.t[first])
+            }
+            Err(_) => {
+                let (t0, t1) = (data[0].0.ln(), data[data.len() - 1].0.ln());
+                let at = (t0 + 0.75 * (t1 - t0)).exp();
+                let p = data.iter().copied().find(|p| p.0 >= at).unwrap_or(data[0]);
+                (p, p.0 / 30.0)
+            }
+        };
+        first_anchor.get_or_insert((anchor, fit_start));
+        let sign = if energy { -1.0 } else { 1.0 };
+        let exponent = match (fig.guide, &outcome.analysis) {
+            (Guide::Fit, Ok(a)) => Some(if energy {
+                a.report.theta
+            } else {
+                a.report.zeta
+            }),
+            (Guide::Cpy, _) => Some(cpy(case.plan.sim.dim)),
+            _ => None,
+        };
+        if let Some(p) = exponent {
+            let what = match fig.guide {
+                Guide::Cpy => "CPY ",
+                _ => "",
+            };
+            chart.series.push(guide_line(
+                Some(format!(
+                    "{what}t^{}{p:.3} ({})",
+                    if energy { "−" } else { "" },
+                    case.label
+                )),
+                anchor,
+                sign * p,
+                (fit_start / 3.0, anchor.0 * 3.0),
+                color,
+            ));
+        }
+    }
+    if chart.series.is_empty() {
+        return None;
+    }
+    if let (Some(p), Some((anchor, fit_start))) = (fig.power_law, first_anchor) {
+        let mut line = guide_line(
+            Some(format!("t^{p}")),
+            anchor,
+            p,
+            (fit_start / 3.0, anchor.0 * 10.0),
+            BLACK_LINE,
+        );
+        line.style = chart::Style::Line {
+            width: 3,
+            dashed: false,
+        };
+        chart.series.push(line);
+    }
+    Some(chart)
+}
+
+/// A dashed power law c·t^p a factor 2 below the anchor point, so that it does not hide the
+/// data it describes.
+fn guide_line(
+    label: Option<String>,
+    anchor: (f64, f64),
+    p: f64,
+    span: (f64, f64),
+    color: plotters::style::RGBColor,
+) -> Series {
+    let c = 0.5 * anchor.1 / anchor.0.powf(p);
+    Series::line(label, power_law(c, p, span.0, span.1), color).dashed()
+}
+
+/// θ_i against E or ζ_i against 1/m for every case shown, with the linear fits, their
+/// extrapolation and the asymptotes.
+fn instantaneous_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> Option<Chart> {
+    let theta = fig.kind == FigureKind::ThetaI;
+    let (x_label, y_label) = if theta {
+        ("E(t) / E(0)", "θᵢ = −d ln E / d ln t")
+    } else {
+        ("1/m  (units of σ⁻ᵈ)", "ζᵢ = d ln m / d ln t")
+    };
+    let mut chart = Chart::new(&fig.title, x_label, y_label, false);
+    chart.legend = SeriesLabelPosition::LowerLeft;
+    let (mut x_max, mut y_core): (f64, Vec<f64>) = (0.0, Vec::new());
+    let mut dims = Vec::new();
+    for (k, &c) in fig.cases.iter().enumerate() {
+        let Ok(a) = &outcomes[c].analysis else {
+            continue;
+        };
+        let (r, cv) = (&a.report, &a.curves);
+        let color = PALETTE[k % PALETTE.len()];
+        let label = &target.cases[c].label;
+        dims.push(r.dim);
+        let (x, y, err, rows, (asymptote, asymptote_err), slope) = if theta {
+            (
+                cv.energy.clone(),
+                &cv.local.theta_i,
+                &cv.theta_i_err,
+                &cv.theta_rows,
+                (r.theta, r.theta_err),
+                -r.a,
+            )
+        } else {
+            (
+                cv.mass.iter().map(|m| 1.0 / m).collect(),
+                &cv.local.zeta_i,
+                &cv.zeta_i_err,
+                &cv.zeta_rows,
+                (r.zeta, r.zeta_err),
+                -r.zeta_slope,
+            )
+        };
+        let limit = if theta { 1.0 } else { 1.0 / r.m0 };
+        x_max = x_max.max(limit);
+        let shown = |fit: bool| {
+            (0..x.len())
+                .filter(|&i| y[i].is_finite() && x[i] <= limit && rows.contains(&i) == fit)
+                .collect::<Vec<usize>>()
+        };
+        let outside = shown(false);
+        chart.series.push(Series {
+            label: None,
+            ..Series::markers("", outside.iter().map(|&i| (x[i], y[i])).collect(), color).hollow(2)
+        });
+        let inside = shown(true);
+        chart.series.push(
+            Series::markers(
+                format!("{label}, fit range"),
+                inside.iter().map(|&i| (x[i], y[i])).collect(),
+                color,
+            )
+            .with_errors(inside.iter().map(|&i| err[i]).collect()),
+        );
+        let (x_lo, x_hi) = inside.iter().fold((f64::INFINITY, 0.0f64), |(lo, hi), &i| {
+            (lo.min(x[i]), hi.max(x[i]))
+        });
+        let line = |x0: f64, x1: f64| {
+            (0..=40)
+                .map(|j| {
+                    let v = x0 + (x1 - x0) * j as f64 / 40.0;
+                    (v, asymptote + slope * v)
+                })
+                .collect::<Vec<_>>()
+        };
+        chart
+            .series
+            .push(Series::line(None, line(x_lo, x_hi), color));
+        chart
+            .series
+            .push(Series::line(None, line(0.0, x_lo), color).dashed());
+        chart.series.push(
+            Series::markers(
+                format!(
+                    "{label}: {} = {}",
+                    if theta { "θ" } else { "ζ" },
+                    pm(asymptote, asymptote_err)
+                ),
+                vec![(0.0, asymptote)],
+                color,
+            )
+            .sized(7)
+            .with_errors(vec![asymptote_err]),
+        );
+        y_core.extend(inside.iter().map(|&i| y[i]));
+        y_core.extend([asymptote - asymptote_err, asymptote + asymptote_err]);
+    }
+    if y_core.is_empty() {
+        return None;
+    }
+    dims.dedup();
+    if let [d] = dims[..] {
+        let v = cpy(d);
+        y_core.push(v);
+        chart.series.push(
+            Series::line(
+                Some(format!("CPY 2d/(d+2) = {v:.3}")),
+                vec![(0.0, v), (x_max, v)],
+                BLACK_LINE,
+            )
+            .dashed(),
+        );
+    }
+    // The range follows the fit samples and asymptotes; late-time scatter outside it (finite
+    // size) would squash the linear part the figure is about.
+    let lo = y_core.iter().copied().fold(f64::INFINITY, f64::min);
+    let hi = y_core.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+    let pad = 0.5 * (hi - lo).max(0.02);
+    chart.x_range = Some((0.0, x_max * 1.02));
+    chart.y_range = Some((lo - pad, hi + pad));
+    Some(chart)
+}
+
+/// θ, ζ and ζ = d/(1 + dz) against φ (kind `exponents`), or z against φ (kind `z`), with the
+/// paper's values where it prints them.
+fn phi_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> Option<Chart> {
+    let with = |get: &dyn Fn(&Analysis) -> (f64, f64)| {
+        let (mut points, mut errs) = (Vec::new(), Vec::new());
+        for &c in &fig.cases {
+            if let Ok(a) = &outcomes[c].analysis {
+                let (v, e) = get(a);
+                points.push((target.cases[c].plan.sim.phi, v));
+                errs.push(e);
+            }
+        }
+        (points, errs)
+    };
+    let reference = |get: &dyn Fn(&preset::Reference) -> Option<f64>| {
+        fig.cases
+            .iter()
+            .filter_map(|&c| {
+                let case: &Case = &target.cases[c];
+                get(&case.reference).map(|v| (case.plan.sim.phi, v))
+            })
+            .collect::<Vec<_>>()
+    };
+    let phi_max = fig
+        .cases
+        .iter()
+        .map(|&c| target.cases[c].plan.sim.phi)
+        .fold(0.0, f64::max);
+    let dim = target.cases[fig.cases[0]].plan.sim.dim;
+    let mut chart = Chart::new(&fig.title, "packing fraction φ", "exponent", false);
+    let mut add = |label: &str, (points, errs): (Vec<(f64, f64)>, Vec<f64>), k: usize| {
+        if !points.is_empty() {
+            chart.series.push(
+                Series::markers(label, points, PALETTE[k])
+                    .sized(5)
+                    .with_errors(errs),
+            );
+        }
+    };
+    let (level, level_label) = if fig.kind == FigureKind::Exponents {
+        add(
+            "θ (θᵢ → E = 0)",
+            with(&|a| (a.report.theta, a.report.theta_err)),
+            0,
+        );
+        add(
+            "ζ (ζᵢ → 1/m = 0)",
+            with(&|a| (a.report.zeta, a.report.zeta_err)),
+            1,
+        );
+        add(
+            "ζ = d/(1 + dz)",
+            with(&|a| (a.report.zeta_from_z, a.report.zeta_from_z_err)),
+            2,
+        );
+        (cpy(dim), format!("CPY 2d/(d+2) = {:.3}", cpy(dim)))
+    } else {
+        chart.y_label = "z  (v_rms ∝ m⁻ᶻ)".into();
+        add("z", with(&|a| (a.report.z, a.report.z_err)), 0);
+        (0.5, "z = 1/2 (CPY)".to_string())
+    };
+    if chart.series.is_empty() {
+        return None;
+    }
+    type Points = Vec<(f64, f64)>;
+    let papers: Vec<(&str, Points, usize)> = if fig.kind == FigureKind::Exponents {
+        vec![
+            ("paper θ", reference(&|r| r.theta), 0),
+            ("paper ζ", reference(&|r| r.zeta), 1),
+        ]
+    } else {
+        vec![("paper z", reference(&|r| r.z), 0)]
+    };
+    for (label, points, k) in papers {
+        if !points.is_empty() {
+            chart
+                .series
+                .push(Series::markers(label, points, PALETTE[k]).hollow(9));
+        }
+    }
+    chart.series.push(
+        Series {
+            sets_range: true,
+            ..Series::line(
+                Some(level_label),
+                vec![(0.0, level), (phi_max * 1.08, level)],
+                BLACK_LINE,
+            )
+        }
+        .dashed(),
+    );
+    chart.x_range = Some((0.0, phi_max * 1.08));
+    Some(chart)
+}
+
+/// "v ± e" with the error to two significant digits (at least three decimals).
+fn pm(v: f64, e: f64) -> String {
+    let digits = decimals(e);
+    if e.is_finite() && e > 0.0 {
+        format!("{v:.digits$} ± {e:.digits$}")
+    } else {
+        format!("{v:.digits$}")
+    }
+}
+
+fn decimals(e: f64) -> usize {
+    if e.is_finite() && e > 0.0 {
+        (1 - e.log10().floor() as i32).clamp(3, 6) as usize
+    } else {
+        3
+    }
+}
+
+/// The hyperscaling combination as the paper prints it in d dimensions, from 2ζ + dθ: θ + ζ
+/// in 2D, 3θ + 2ζ in 3D, θ + 2ζ in 1D; target 2, 6, 2.
+fn hyperscaling(dim: usize, sum: f64, err: f64) -> (&'static str, f64, f64, f64) {
+    match dim {
+        2 => ("θ + ζ", sum / 2.0, err / 2.0, 2.0),
+        3 => ("3θ + 2ζ", sum, err, 6.0),
+        _ => ("θ + 2ζ", sum, err, 2.0),
+    }
+}
+
+fn opt(v: Option<f64>) -> String {
+    v.map_or("—".into(), |v| format!("{v}"))
+}
+
+/// The exponents of every case next to the paper's.
+fn results_table(target: &Target, outcomes: &[Outcome]) -> String {
+    let dims: Vec<usize> = target.cases.iter().map(|c| c.plan.sim.dim).collect();
+    let one_dim = dims.windows(2).all(|w| w[0] == w[1]);
+    let sum_name = if one_dim {
+        hyperscaling(dims[0], 0.0, 0.0).0
+    } else {
+        "hyperscaling (θ + 2ζ, θ + ζ, 3θ + 2ζ)"
+    };
+    let mut s = String::new();
+    writeln!(
+        s,
+        "| case | θ | ζ | {sum_name} | z | d/(1 + dz) | CPY 2d/(d+2) | paper θ | paper ζ | paper {sum_name} |"
+    )
+    .unwrap();
+    writeln!(s, "|---|---|---|---|---|---|---|---|---|---|").unwrap();
+    for (case, outcome) in target.cases.iter().zip(outcomes) {
+        let r = &case.reference;
+        let ours = match &outcome.analysis {
+            Ok(a) => {
+                let r = &a.report;
+                let with_sys = |v: f64, e: f64, sys: f64| {
+                    if sys.is_finite() {
+                        format!("{} [{sys:.digits$}]", pm(v, e), digits = decimals(e))
+                    } else {
+                        pm(v, e)
+                    }
+                };
+                let (_, sum, sum_err, _) =
+                    hyperscaling(r.dim, r.hyperscaling_sum, r.hyperscaling_sum_err);
+                [
+                    with_sys(r.theta, r.theta_err, r.theta_sys),
+                    with_sys(r.zeta, r.zeta_err, r.zeta_sys),
+                    pm(sum, sum_err),
+                    pm(r.z, r.z_err),
+                    pm(r.zeta_from_z, r.zeta_from_z_err),
+                ]
+                .join(" | ")
+            }
+            Err(_) => ["no fit"; 5].join(" | "),
+        };
+        writeln!(
+            s,
+            "| {} | {ours} | {:.3} | {} | {} | {} |",
+            case.label,
+            cpy(case.plan.sim.dim),
+            opt(r.theta),
+            opt(r.zeta),
+            opt(r.sum)
+        )
+        .unwrap();
+    }
+    s
+}
+
+/// The systems actually simulated and the automatic fit ranges.
+fn systems_table(target: &Target, outcomes: &[Outcome]) -> String {
+    let mut s = String::new();
+    writeln!(
+        s,
+        "| case | model | d | φ | N | L | e | runs | t_end | θ fit: E (t) | ζ fit: 1/m (t) | directory |"
+    )
+    .unwrap();
+    writeln!(s, "|---|---|---|---|---|---|---|---|---|---|---|---|").unwrap();
+    for (case, outcome) in target.cases.iter().zip(outcomes) {
+        let p = &case.plan.sim;
+        let (model, e) = match p.model {
+            Model::Bam => ("BAM", "—".to_string()),
+            Model::Ggm => ("GGM", format!("{}", p.e)),
+        };
+        let ranges = match &outcome.analysis {
+            Ok(a) => {
+                let f = |r: &crate::analysis::exponents::FitRange| {
+                    format!(
+                        "{:.3}–{:.3} ({:.3e}–{:.3e})",
+                        r.min, r.max, r.t_min, r.t_max
+                    )
+                };
+                format!("{} | {}", f(&a.report.theta_range), f(&a.report.zeta_range))
+            }
+            Err(_) => "— | —".into(),
+        };
+        writeln!(
+            s,
+            "| {} | {model} | {} | {:.4} | {} | {:.1} | {e} | {} | {:.0e} | {ranges} | `{}` |",
+            case.label,
+            p.dim,
+            p.phi,
+            p.n,
+            p.box_len,
+            outcome.ensemble.num_runs(),
+            case.plan.t_end,
+            outcome.dir.display()
+        )
+        .unwrap();
+    }
+    s
+}
+
+fn command_line(args: &PaperArgs) -> String {
+    let mut cmd = format!("clump paper {} --scale {}", args.target, args.scale);
+    if let Some(out) = &args.out {
+        write!(cmd, " --out {}", out.display()).unwrap();
+    }
+    if let Some(runs) = args.runs {
+        write!(cmd, " --runs {runs}").unwrap();
+    }
+    if args.seed != 1 {
+        write!(cmd, " --seed {}", args.seed).unwrap();
+    }
+    cmd
+}
+
+fn markdown(
+    target: &Target,
+    outcomes: &[Outcome],
+    args: &PaperArgs,
+    wall_seconds: f64,
+    figure_notes: &[String],
+) -> String {
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut s = String::new();
+    writeln!(s, "# {}\n", target.title).unwrap();
+    writeln!(s, "{}\n", target.description).unwrap();
+    writeln!(
+        s,
+        "Made by `{}` (clump {}, target {}) in {:.0} s of wall time on {cores} core(s); {} scale.\n",
+        command_line(args),
+        env!("CARGO_PKG_VERSION"),
+        target.source,
+        wall_seconds,
+        args.scale
+    )
+    .unwrap();
+    writeln!(s, "## Exponents\n").unwrap();
+    s.push_str(&results_table(target, outcomes));
+    writeln!(
+        s,
+        "\nθ and ζ are the intercepts of linear fits θᵢ = θ − A·E and ζᵢ = ζ − C/m to the \
+         instantaneous exponents of the ensemble mean (Huse's method, as in the paper), over \
+         automatically chosen linear ranges. ± is the statistical error (jackknife over the \
+         runs); [..] is the fit-range systematic (the largest shift when one window of samples \
+         is dropped at either end). z is the slope of ln v_rms against ln m over the ζ range.\n"
+    )
+    .unwrap();
+    writeln!(s, "## Systems and fit ranges\n").unwrap();
+    s.push_str(&systems_table(target, outcomes));
+    if !target.figures.is_empty() {
+        writeln!(s, "\n## Figures\n").unwrap();
+        for fig in &target.figures {
+            if target.figures.len() > 1 {
+                writeln!(s, "### {}\n", fig.title).unwrap();
+            }
+            writeln!(s, "![{}]({}/{})\n", fig.title, target.name, fig.file).unwrap();
+        }
+    }
+    let mut notes: Vec<String> = target.notes.clone();
+    notes.extend(figure_notes.iter().cloned());
+    // The same remark about several cases is listed once, with their labels.
+    let mut remarks: Vec<(String, Vec<&str>)> = Vec::new();
+    for (case, outcome) in target.cases.iter().zip(outcomes) {
+        // The analysis report repeats the ensemble's notes.
+        let case_notes = match &outcome.analysis {
+            Ok(a) => a.report.notes.clone(),
+            Err(e) => outcome
+                .ensemble
+                .notes
+                .iter()
+                .cloned()
+                .chain([format!("no exponents: {e}")])
+                .collect(),
+        };
+        for note in case_notes {
+            match remarks.iter_mut().find(|(n, _)| *n == note) {
+                Some((_, labels)) => labels.push(&case.label),
+                None => remarks.push((note, vec![&case.label])),
+            }
+        }
+    }
+    notes.extend(
+        remarks
+            .into_iter()
+            .map(|(note, labels)| format!("{}: {note}", labels.join(", "))),
+    );
+    if !notes.is_empty() {
+        writeln!(s, "\n## Notes\n").unwrap();
+        for n in notes {
+            writeln!(s, "- {n}").unwrap();
+        }
+    }
+    s
+}
