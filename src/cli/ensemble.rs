@@ -10,12 +10,15 @@
 use std::io::IsTerminal;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
+use std::time::Duration;
 
 use anyhow::Context;
 use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
-use super::run::{RunArgs, RunPlan, Summary, prepare_out_dir, run_plan_as};
+use super::run::{
+    INTERRUPTED, RunArgs, RunOptions, RunPlan, Summary, prepare_out_dir, run_plan_with,
+};
 use super::usage;
 use crate::analysis::{Ensemble, write_ensemble};
 
@@ -119,12 +122,14 @@ impl Progress {
 }
 
 /// Runs the members `indices` of the ensemble of `plan` into `dir` in parallel, then writes
-/// `dir/ensemble.csv` over exactly these members and returns their ensemble.
+/// `dir/ensemble.csv` over exactly these members and returns their ensemble. Each member
+/// checkpoints as `checkpoint_every` says; a signal stops them all with their state saved.
 pub fn run_ensemble(
     plan: &RunPlan,
     dir: &Path,
     indices: Range<u64>,
     existing: Existing,
+    checkpoint_every: Option<Duration>,
     progress: &Progress,
 ) -> anyhow::Result<Ensemble> {
     if indices.is_empty() {
@@ -150,8 +155,13 @@ pub fn run_ensemble(
                 progress.reused(run);
                 return Ok(());
             }
-            let summary = run_plan_as(member, run, false, Some(*index))
-                .with_context(|| format!("run {} failed", run.display()))?;
+            let options = RunOptions {
+                show_progress: false,
+                checkpoint_every,
+                run_index: Some(*index),
+            };
+            let summary = run_plan_with(member, run, options)
+                .with_context(|| format!("run {} did not finish", run.display()))?;
             progress.finished(run, &summary);
             Ok(())
         })
@@ -161,7 +171,9 @@ pub fn run_ensemble(
     Ok(write_ensemble(&run_dirs, dir)?)
 }
 
-/// Whether `run` holds a finished run (its summary is written last) of exactly `plan`.
+/// Whether `run` holds a finished run of exactly `plan`: its summary (written last) has the
+/// plan and the run was not interrupted. A run that stopped on an error counts as finished,
+/// since running the same seed again would stop the same way.
 fn is_finished_run_of(run: &Path, plan: &RunPlan) -> bool {
     let Ok(text) = std::fs::read_to_string(run.join("summary.json")) else {
         return false;
@@ -170,7 +182,9 @@ fn is_finished_run_of(run: &Path, plan: &RunPlan) -> bool {
         return false;
     };
     let wanted = serde_json::to_value(plan).expect("a plan serialises");
-    run.join("timeseries.csv").is_file() && same_json(&summary["config"], &wanted)
+    run.join("timeseries.csv").is_file()
+        && summary["stopped_early"] != INTERRUPTED
+        && same_json(&summary["config"], &wanted)
 }
 
 /// JSON equality with numbers compared to 1e-12 relative: a float printed and read back by
@@ -194,8 +208,14 @@ fn same_json(a: &serde_json::Value, b: &serde_json::Value) -> bool {
     }
 }
 
-/// `clump run ... --runs K [--run-offset J]`.
-pub fn execute(args: &RunArgs, plan: &RunPlan, out: &Path, runs: u64) -> anyhow::Result<()> {
+/// `clump run ... --runs K [--run-offset J]`; `options` are those of a single run.
+pub fn execute(
+    args: &RunArgs,
+    plan: &RunPlan,
+    out: &Path,
+    runs: u64,
+    options: RunOptions,
+) -> anyhow::Result<()> {
     let first = args.run_offset;
     let end = first.checked_add(runs).ok_or_else(|| {
         usage(format!(
@@ -208,7 +228,14 @@ pub fn execute(args: &RunArgs, plan: &RunPlan, out: &Path, runs: u64) -> anyhow:
         Existing::Refuse
     };
     let progress = Progress::new(runs, args.quiet);
-    let result = run_ensemble(plan, out, first..end, existing, &progress);
+    let result = run_ensemble(
+        plan,
+        out,
+        first..end,
+        existing,
+        options.checkpoint_every,
+        &progress,
+    );
     progress.finish();
     let ensemble = result?;
     if !args.quiet {

@@ -96,6 +96,9 @@ pub fn execute(args: &PaperArgs) -> anyhow::Result<()> {
                 &runs_dir.join(&case.slug),
                 0..case.runs,
                 Existing::Reuse,
+                // Nothing resumes a member's checkpoint here: an interrupted run is run
+                // again, which gives the same result.
+                None,
                 &progress,
             )
         })

@@ -518,6 +518,8 @@ fn run_args(
         t_first: 0.01,
         force: false,
         quiet: true,
+        checkpoint_every: 600.0,
+        resume: None,
         runs: None,
         run_offset: 0,
     }
