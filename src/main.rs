@@ -2,7 +2,7 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use clump::cli::run::Interrupted;
-use clump::cli::{Cli, Command, UsageError, analyze, bench, render, run};
+use clump::cli::{Cli, Command, UsageError, analyze, bench, paper, render, run};
 use clump::explorer::{self, ExploreArgs};
 
 fn main() -> ExitCode {
@@ -12,6 +12,7 @@ fn main() -> ExitCode {
         Some(Command::Bench(args)) => bench::execute(args),
         Some(Command::Render(args)) => render::execute(args),
         Some(Command::Analyze(args)) => analyze(args),
+        Some(Command::Paper(args)) => paper::execute(args),
         Some(Command::Explore(args)) => explorer::execute(args),
         // With no subcommand clump opens the explorer on its default system.
         None => explorer::execute(&ExploreArgs::defaults()),

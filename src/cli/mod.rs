@@ -1,6 +1,8 @@
 //! The command line: argument types shared by the subcommands, and their validation.
 
 pub mod bench;
+pub mod ensemble;
+pub mod paper;
 pub mod render;
 pub mod run;
 
@@ -31,6 +33,9 @@ pub enum Command {
     /// Watch a system cluster live in a window (the default without a subcommand).
     #[command(allow_negative_numbers = true)]
     Explore(crate::explorer::ExploreArgs),
+    /// Reproduce a table or figure of the paper: run its ensembles, analyse them, and write
+    /// OUT/TARGET.md with the figures.
+    Paper(paper::PaperArgs),
 }
 
 /// Bad input: reported as one sentence with exit status 2.

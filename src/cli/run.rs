@@ -55,6 +55,14 @@ pub struct RunArgs {
     /// these times, comma-separated; the time series is unchanged
     #[arg(long, value_delimiter = ',', value_parser = parse_time, value_name = "T,...")]
     pub snapshots: Vec<f64>,
+    /// Run K independent seeds (seed, seed+1, ...) in parallel into DIR/run-NNN/ and average
+    /// them into DIR/ensemble.csv
+    #[arg(long, value_name = "K", value_parser = clap::value_parser!(u64).range(1..), conflicts_with = "resume")]
+    pub runs: Option<u64>,
+    /// With --runs: the first run index J, so that the runs are run-J.. with seeds seed+J..
+    /// (slices of one ensemble for job arrays; `clump analyze DIR` merges them)
+    #[arg(long, value_name = "J", default_value_t = 0, requires = "runs")]
+    pub run_offset: u64,
 }
 
 /// Everything that defines a run, as recorded in `summary.json`.
@@ -86,6 +94,9 @@ pub struct Summary {
     pub bytes_per_particle: f64,
     /// Why the run ended before t_end, if it did.
     pub stopped_early: Option<String>,
+    /// The run's index in its ensemble (`--runs`); absent for a single run.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub run_index: Option<u64>,
 }
 
 /// Where a run stands: what a checkpoint adds to the engine state.
@@ -110,6 +121,8 @@ const CHECKPOINT_FILE: &str = "checkpoint.bin";
 
 /// Largest relative difference tolerated between E0 and E plus the energy booked as lost.
 const ENERGY_WATCHDOG: f64 = 1e-9;
+/// `stopped_early` of a run stopped by a signal (its checkpoint holds the rest).
+pub const INTERRUPTED: &str = "interrupted";
 
 /// Events between two looks at the clock and at the stop flag.
 const EVENTS_PER_SLICE: u64 = 100_000;
@@ -137,6 +150,8 @@ pub struct Interrupted {
 pub struct RunOptions {
     pub show_progress: bool,
     pub checkpoint_every: Option<Duration>,
+    /// The run's index in an ensemble, recorded in summary.json.
+    pub run_index: Option<u64>,
 }
 
 impl RunArgs {
@@ -232,10 +247,11 @@ pub fn prepare_out_dir(dir: &Path, force: bool) -> anyhow::Result<()> {
     Ok(())
 }
 
-pub fn execute(args: &RunArgs) -> anyhow::Result<Summary> {
+pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
     let options = RunOptions {
         show_progress: !args.quiet && std::io::stderr().is_terminal(),
         checkpoint_every: Some(args.checkpoint_interval()?),
+        run_index: None,
     };
     install_stop_handler();
     if let Some(dir) = &args.resume {
@@ -248,15 +264,18 @@ pub fn execute(args: &RunArgs) -> anyhow::Result<Summary> {
                 "--resume takes the whole configuration from the checkpoint; drop the other run flags",
             ));
         }
-        return resume(dir, options);
+        return resume(dir, options).map(|_| ());
     }
     let plan = args.plan()?;
     let out = args
         .out
         .clone()
         .ok_or_else(|| usage("--out is required: the output directory"))?;
+    if let Some(runs) = args.runs {
+        return super::ensemble::execute(args, &plan, &out, runs, options);
+    }
     prepare_out_dir(&out, args.force)?;
-    run_plan_with(&plan, &out, options)
+    run_plan_with(&plan, &out, options).map(|_| ())
 }
 
 /// Runs `plan` into `out` (which must exist), without checkpoints.
@@ -267,6 +286,7 @@ pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Resu
         RunOptions {
             show_progress,
             checkpoint_every: None,
+            run_index: None,
         },
     )
 }
@@ -404,7 +424,7 @@ fn drive(
                 if drift > ENERGY_WATCHDOG {
                     let why =
                         format!("energy bookkeeping drifted by {drift:.2e} of E0 by t = {t:.6e}");
-                    write_summary(plan, out, &sim, wall(&progress), Some(why.clone()))?;
+                    write_summary(plan, out, &sim, wall(&progress), Some(why.clone()), options)?;
                     anyhow::bail!(
                         "{why}; the run is stopped, its output kept (please report this)"
                     );
@@ -420,7 +440,14 @@ fn drive(
                 break;
             }
             Err(e) => {
-                write_summary(plan, out, &sim, wall(&progress), Some(e.to_string()))?;
+                write_summary(
+                    plan,
+                    out,
+                    &sim,
+                    wall(&progress),
+                    Some(e.to_string()),
+                    options,
+                )?;
                 return Err(e.into());
             }
         }
@@ -436,7 +463,8 @@ fn drive(
                 out,
                 &sim,
                 saved.wall_seconds,
-                Some("interrupted".into()),
+                Some(INTERRUPTED.into()),
+                options,
             )?;
             return Err(Interrupted {
                 time: sim.time(),
@@ -461,7 +489,8 @@ fn drive(
         }
     }
     bar.finish_and_clear();
-    if let Some(reason) = &stopped_early {
+    // Members of an ensemble say so in the ensemble's progress line instead.
+    if let (Some(reason), None) = (&stopped_early, options.run_index) {
         eprintln!("note: stopped at t = {:.6e}: {reason}", sim.time());
         if plan.snapshots.last().is_some_and(|&t| t > sim.time()) {
             eprintln!(
@@ -470,7 +499,7 @@ fn drive(
             );
         }
     }
-    write_summary(plan, out, &sim, wall(&progress), stopped_early)
+    write_summary(plan, out, &sim, wall(&progress), stopped_early, options)
 }
 
 /// A time the run stops at: a sample of the time series, a snapshot, or both.
@@ -514,6 +543,7 @@ fn write_summary(
     sim: &AnySimulation,
     wall_seconds: f64,
     stopped_early: Option<String>,
+    options: RunOptions,
 ) -> anyhow::Result<Summary> {
     let counters = sim.counters();
     let summary = Summary {
@@ -530,6 +560,7 @@ fn write_summary(
         final_particles: sim.measure().n_particles,
         bytes_per_particle: sim.bytes() as f64 / plan.sim.n as f64,
         stopped_early,
+        run_index: options.run_index,
     };
     write_json_atomically(&out.join("summary.json"), &summary)?;
     Ok(summary)
