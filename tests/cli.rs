@@ -142,6 +142,25 @@ fn bad_input_is_refused_with_a_clear_message() {
             "--phi",
         ),
         (ggm("0.3", "0"), "--e"),
+        (ggm("0.3", "nan"), "--e"),
+        (
+            base(&[
+                "--model", "ggm", "--dim", "2", "--phi", "0.3", "--box", "nan",
+            ]),
+            "--box",
+        ),
+        (
+            base(&[
+                "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "100", "--tc", "nan",
+            ]),
+            "--tc",
+        ),
+        (
+            base(&[
+                "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "100", "--phi-c", "nan",
+            ]),
+            "--phi-c",
+        ),
         (ggm("0.3", "1.5"), "--e"),
         (
             base(&["--model", "ggm", "--dim", "4", "--phi", "0.3", "--n", "100"]),
@@ -324,4 +343,32 @@ fn presets_run_and_bad_presets_are_refused() {
     ]);
     assert_eq!(unknown.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&unknown.stderr).contains("no-such-preset"));
+}
+
+/// A collapse that the guard was told not to catch (--tc 0) stops with a message, keeping the
+/// output written so far, instead of looping for ever.
+#[test]
+fn an_uncaught_inelastic_collapse_stops_with_a_message() {
+    let out = scratch("collapse");
+    let result = run_into(
+        &out,
+        &[
+            "--model", "ggm", "--dim", "1", "--phi", "0.5", "--n", "200", "--e", "0.3", "--tc", "0",
+        ][..],
+    );
+    let stderr = String::from_utf8_lossy(&result.stderr);
+    assert_eq!(result.status.code(), Some(1), "{stderr}");
+    assert!(
+        stderr.contains("stalled") && stderr.contains("--tc"),
+        "{stderr}"
+    );
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("stalled"));
+    assert!(
+        std::fs::read_to_string(out.join("timeseries.csv"))
+            .unwrap()
+            .lines()
+            .count()
+            > 10
+    );
 }
