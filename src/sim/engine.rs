@@ -159,14 +159,23 @@ impl<const D: usize> Simulation<D> {
             "configuration dimension must match the engine"
         );
         let mut rng = Pcg64::seed_from_u64(config.seed);
-        let m0 = config.particle_mass();
-        let masses = vec![m0; config.n];
         let positions = match init::place::<D>(config.n, config.box_len, &mut rng) {
             Placement::Random(p) => p,
             Placement::Lattice(p) => Self::melt(p, config, &mut rng)?,
         };
-        let velocities = init::velocities::<D>(&masses, config.velocities, &mut rng);
-        let particles = positions
+        let particles = Self::initial_particles(positions, config, &mut rng);
+        Self::from_particles(config.box_len, config.rule(), particles)
+    }
+
+    /// Unit spheres at `positions` with fresh velocities (zero momentum, kT = 1).
+    fn initial_particles(
+        positions: Vec<Vector<D>>,
+        config: &SimConfig,
+        rng: &mut Pcg64,
+    ) -> Vec<Particle<D>> {
+        let m0 = config.particle_mass();
+        let velocities = init::velocities::<D>(&vec![m0; positions.len()], config.velocities, rng);
+        positions
             .into_iter()
             .zip(velocities)
             .map(|(pos, vel)| Particle {
@@ -175,8 +184,7 @@ impl<const D: usize> Simulation<D> {
                 diameter: 1.0,
                 mass: m0,
             })
-            .collect();
-        Self::from_particles(config.box_len, config.rule(), particles)
+            .collect()
     }
 
     /// Elastic dynamics from a lattice until about 20 collisions per particle have erased it.
@@ -185,18 +193,7 @@ impl<const D: usize> Simulation<D> {
         config: &SimConfig,
         rng: &mut Pcg64,
     ) -> Result<Vec<Vector<D>>, SimError> {
-        let m0 = config.particle_mass();
-        let velocities = init::velocities::<D>(&vec![m0; lattice.len()], config.velocities, rng);
-        let particles = lattice
-            .into_iter()
-            .zip(velocities)
-            .map(|(pos, vel)| Particle {
-                pos,
-                vel,
-                diameter: 1.0,
-                mass: m0,
-            })
-            .collect();
+        let particles = Self::initial_particles(lattice, config, rng);
         let elastic = CollisionRule::Restitution {
             e: 1.0,
             guard: CollapseGuard {
