@@ -13,8 +13,9 @@ use super::render::{SnapshotWriter, parse_time};
 use super::{ClusterArgs, ModelArgs, usage};
 use crate::io::preset::Preset;
 use crate::io::{TimeseriesWriter, checkpoint, write_json_atomically};
+use crate::observe::sensitivity::{CLUSTERS_FILE, ClusterRow, ClustersWriter};
 use crate::observe::{self, ClusterDefinition, log_schedule};
-use crate::sim::{AnySimulation, Counters, SimConfig, SimError};
+use crate::sim::{AnySimulation, Counters, Model, SimConfig, SimError};
 
 #[derive(Args, Clone, Debug)]
 pub struct RunArgs {
@@ -107,6 +108,8 @@ struct Progress {
     initial_energy: Option<f64>,
     /// Length of timeseries.csv when the checkpoint was taken; rows after it are rewritten.
     csv_bytes: u64,
+    /// Length of clusters.csv (granular gas only, else 0), kept like `csv_bytes`.
+    clusters_bytes: u64,
     wall_seconds: f64,
 }
 
@@ -300,14 +303,28 @@ pub fn run_plan_with(plan: &RunPlan, out: &Path, options: RunOptions) -> anyhow:
             csv_path.display()
         ))
     })?;
+    let clusters = match plan.sim.model {
+        Model::Bam => None,
+        Model::Ggm => {
+            let path = out.join(CLUSTERS_FILE);
+            Some(ClustersWriter::create(&path).map_err(|e| {
+                usage(format!(
+                    "--out {}: cannot write {}: {e}",
+                    out.display(),
+                    path.display()
+                ))
+            })?)
+        }
+    };
     let sim = AnySimulation::new(&plan.sim)?;
     let progress = Progress {
         next_stop: 0,
         initial_energy: None,
         csv_bytes: 0,
+        clusters_bytes: 0,
         wall_seconds: 0.0,
     };
-    drive(plan, out, sim, progress, writer, options)
+    drive(plan, out, sim, progress, (writer, clusters), options)
 }
 
 /// Continues the run in `dir` from its checkpoint; the time series comes out byte for byte as
@@ -343,7 +360,20 @@ pub fn resume(dir: &Path, options: RunOptions) -> anyhow::Result<Summary> {
                 dir.display()
             ))
         })?;
-    drive(&plan, dir, sim, progress, writer, options)
+    let clusters = match plan.sim.model {
+        Model::Bam => None,
+        Model::Ggm => Some(
+            ClustersWriter::resume(&dir.join(CLUSTERS_FILE), progress.clusters_bytes).map_err(
+                |e| {
+                    usage(format!(
+                        "--resume {}: cannot continue {CLUSTERS_FILE}: {e}",
+                        dir.display()
+                    ))
+                },
+            )?,
+        ),
+    };
+    drive(&plan, dir, sim, progress, (writer, clusters), options)
 }
 
 fn save_checkpoint(
@@ -374,7 +404,7 @@ fn drive(
     out: &Path,
     mut sim: AnySimulation,
     mut progress: Progress,
-    mut writer: TimeseriesWriter,
+    (mut writer, mut clusters_writer): (TimeseriesWriter, Option<ClustersWriter>),
     options: RunOptions,
 ) -> anyhow::Result<Summary> {
     let started = Instant::now();
@@ -418,8 +448,13 @@ fn drive(
                 let e0 = *progress
                     .initial_energy
                     .get_or_insert_with(|| sim.measure().kinetic_energy);
-                let row = observe::measure(&sim, plan.sim.model, &plan.clusters, e0);
+                // One snapshot serves the row and every cluster variant of clusters.csv.
+                let snapshot = clusters_writer.as_ref().map(|_| sim.snapshot());
+                let row = observe::measure_on(&sim, snapshot.as_ref(), &plan.clusters, e0);
                 writer.write(&row)?;
+                if let (Some(w), Some(s)) = (&mut clusters_writer, &snapshot) {
+                    w.write(&ClusterRow::measure(s, &plan.clusters, row.mean_mass))?;
+                }
                 let drift = sim.energy_drift(e0);
                 if drift > ENERGY_WATCHDOG {
                     let why =
@@ -431,6 +466,9 @@ fn drive(
                 }
                 progress.next_stop += 1;
                 progress.csv_bytes = writer.bytes()?;
+                if let Some(w) = &clusters_writer {
+                    progress.clusters_bytes = w.bytes()?;
+                }
                 bar.set_message(format!("t = {t:.3e}, {} collisions", row.collisions));
                 bar.inc(1);
             }

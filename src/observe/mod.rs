@@ -1,10 +1,12 @@
 //! Observables computed from the state: the sampled time-series rows and clusters.
 
 pub mod clusters;
+pub mod sensitivity;
 
 use serde::{Deserialize, Serialize};
 
 use crate::sim::{AnySimulation, Model};
+use crate::snapshot::Snapshot;
 
 /// How the mean mass of a granular gas is measured (see [`clusters`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -50,12 +52,22 @@ pub fn measure(
     clusters: &ClusterDefinition,
     initial_energy: f64,
 ) -> Row {
+    let snapshot = (model == Model::Ggm).then(|| sim.snapshot());
+    measure_on(sim, snapshot.as_ref(), clusters, initial_energy)
+}
+
+/// [`measure`] with the granular gas's snapshot taken by the caller (`None` for aggregation),
+/// so that one snapshot serves the row and the cluster variants of `clusters.csv`.
+pub fn measure_on(
+    sim: &AnySimulation,
+    snapshot: Option<&Snapshot>,
+    clusters: &ClusterDefinition,
+    initial_energy: f64,
+) -> Row {
     let m = sim.measure();
-    let mean_mass = match model {
-        Model::Bam => m.total_mass / m.n_particles as f64,
-        Model::Ggm => {
-            clusters::find_clusters(&sim.snapshot(), clusters.phi_c, clusters.cell).mean_mass
-        }
+    let mean_mass = match snapshot {
+        None => m.total_mass / m.n_particles as f64,
+        Some(s) => clusters::find_clusters(s, clusters.phi_c, clusters.cell).mean_mass,
     };
     Row {
         t: m.time,

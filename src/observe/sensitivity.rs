@@ -1,0 +1,142 @@
+//! Variants of the cluster definition, measured side by side into `clusters.csv`.
+//!
+//! The granular gas's mean mass depends on how clusters are defined (φ_c and the grid cell,
+//! which the paper fixes only partly), so every GGM run also records the mean cluster mass
+//! under nearby definitions; `clump analyze` then reports how ζ moves with them.
+
+use std::fs::File;
+use std::io::{BufWriter, Seek};
+use std::path::Path;
+
+use serde::{Deserialize, Serialize};
+
+use super::ClusterDefinition;
+use super::clusters::find_clusters;
+use crate::snapshot::Snapshot;
+
+/// File name of the variants' time series in a run directory.
+pub const CLUSTERS_FILE: &str = "clusters.csv";
+
+/// The column of each definition, with its factors on φ_c and on the cell side, in the
+/// order of `clusters.csv`. The first is the run's own definition, named as in
+/// `timeseries.csv`, whose `mean_mass` it equals exactly.
+pub const VARIANTS: [(&str, f64, f64); 5] = [
+    ("mean_mass", 1.0, 1.0),
+    ("mean_mass_phi_c_0.8x", 0.8, 1.0),
+    ("mean_mass_phi_c_1.2x", 1.2, 1.0),
+    ("mean_mass_cell_0.5x", 1.0, 0.5),
+    ("mean_mass_cell_2x", 1.0, 2.0),
+];
+
+/// One row of `clusters.csv`; the field names are the columns of [`VARIANTS`].
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ClusterRow {
+    pub t: f64,
+    pub mean_mass: f64,
+    #[serde(rename = "mean_mass_phi_c_0.8x")]
+    pub phi_c_low: f64,
+    #[serde(rename = "mean_mass_phi_c_1.2x")]
+    pub phi_c_high: f64,
+    #[serde(rename = "mean_mass_cell_0.5x")]
+    pub cell_half: f64,
+    #[serde(rename = "mean_mass_cell_2x")]
+    pub cell_double: f64,
+}
+
+impl ClusterRow {
+    /// Measures the variants of `base` on one snapshot; `mean_mass` is the run's own
+    /// definition as already measured for `timeseries.csv` on the same snapshot, taken over
+    /// rather than searched for twice.
+    pub fn measure(snapshot: &Snapshot, base: &ClusterDefinition, mean_mass: f64) -> Self {
+        let [phi_c_low, phi_c_high, cell_half, cell_double] =
+            [&VARIANTS[1], &VARIANTS[2], &VARIANTS[3], &VARIANTS[4]].map(
+                |&(_, phi_factor, cell_factor)| {
+                    find_clusters(snapshot, base.phi_c * phi_factor, base.cell * cell_factor)
+                        .mean_mass
+                },
+            );
+        Self {
+            t: snapshot.time,
+            mean_mass,
+            phi_c_low,
+            phi_c_high,
+            cell_half,
+            cell_double,
+        }
+    }
+}
+
+/// Writes `clusters.csv` row by row, flushed, so that a checkpoint can record its length and a
+/// resumed run continue it exactly as `timeseries.csv` is continued.
+pub struct ClustersWriter {
+    writer: csv::Writer<BufWriter<File>>,
+}
+
+impl ClustersWriter {
+    pub fn create(path: &Path) -> std::io::Result<Self> {
+        Ok(Self {
+            writer: csv::Writer::from_writer(BufWriter::new(File::create(path)?)),
+        })
+    }
+
+    /// Continues a file after its first `keep` bytes, dropping the rows written after the
+    /// checkpoint that is being resumed.
+    pub fn resume(path: &Path, keep: u64) -> std::io::Result<Self> {
+        let mut file = std::fs::OpenOptions::new().write(true).open(path)?;
+        if file.metadata()?.len() < keep {
+            return Err(std::io::Error::other(format!(
+                "it is shorter than the {keep} bytes checkpointed"
+            )));
+        }
+        file.set_len(keep)?;
+        file.seek(std::io::SeekFrom::End(0))?;
+        let writer = csv::WriterBuilder::new()
+            .has_headers(keep == 0)
+            .from_writer(BufWriter::new(file));
+        Ok(Self { writer })
+    }
+
+    /// Bytes in the file so far (everything written is flushed).
+    pub fn bytes(&self) -> std::io::Result<u64> {
+        self.writer.get_ref().get_ref().metadata().map(|m| m.len())
+    }
+
+    pub fn write(&mut self, row: &ClusterRow) -> std::io::Result<()> {
+        self.writer.serialize(row).map_err(std::io::Error::other)?;
+        self.writer.flush()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn variants_scale_the_runs_own_definition() {
+        assert_eq!(VARIANTS[0], ("mean_mass", 1.0, 1.0));
+        // Six rods side by side, so that every variant finds the row.
+        let mut s = Snapshot {
+            dim: 1,
+            box_len: 100.0,
+            ..Default::default()
+        };
+        for k in 0..6 {
+            s.positions.push([10.5 + k as f32, 0.0, 0.0]);
+            s.diameters.push(1.0);
+            s.masses.push(1.0);
+            s.velocities.push([0.0; 3]);
+        }
+        let base = ClusterDefinition::paper(1);
+        let own = find_clusters(&s, base.phi_c, base.cell).mean_mass;
+        let row = ClusterRow::measure(&s, &base, own);
+        assert_eq!(row.mean_mass, own);
+        assert_eq!(
+            row.phi_c_high,
+            find_clusters(&s, 1.2 * base.phi_c, base.cell).mean_mass
+        );
+        assert_eq!(
+            row.cell_double,
+            find_clusters(&s, base.phi_c, 2.0 * base.cell).mean_mass
+        );
+    }
+}
