@@ -9,6 +9,7 @@ use super::exponents::{
     RangeSelect, analyze,
 };
 use super::plot::write_plots;
+use super::sensitivity::{cluster_sensitivity, write_sensitivity_csv};
 
 /// Options of `clump analyze`.
 #[derive(Debug, Clone, clap::Args)]
@@ -85,7 +86,8 @@ pub fn run_analyze(args: &AnalyzeArgs) -> Result<ExponentReport, AnalysisError> 
     let options = args.options()?;
     let runs = find_runs(&args.dirs)?;
     let ensemble = Ensemble::load(&runs)?;
-    let analysis = analyze(&ensemble, &options)?;
+    let mut analysis = analyze(&ensemble, &options)?;
+    analysis.report.sensitivity = cluster_sensitivity(&ensemble, &options, &analysis.report)?;
     let out = args
         .out
         .clone()
@@ -94,6 +96,9 @@ pub fn run_analyze(args: &AnalyzeArgs) -> Result<ExponentReport, AnalysisError> 
     ensemble.write_csv(&out.join("ensemble.csv"))?;
     write_instantaneous(&analysis, &out.join("instantaneous.csv"))?;
     write_fits(&analysis, &out.join("fits.csv"))?;
+    if let Some(s) = &analysis.report.sensitivity {
+        write_sensitivity_csv(s, &out.join("sensitivity.csv"))?;
+    }
     let json_path = out.join("exponents.json");
     let json = serde_json::to_string_pretty(&analysis.report).expect("report serialises");
     fs::write(&json_path, json + "\n").map_err(|source| AnalysisError::Write {
@@ -145,6 +150,23 @@ fn print_summary(r: &ExponentReport, out: &Path) {
         "2 zeta + d theta = {:.4} ± {:.4} (hyperscaling: {}), CPY 2d/(d+2) = {:.4}",
         r.hyperscaling_sum, r.hyperscaling_sum_err, r.hyperscaling_target, r.cpy
     );
+    if let Some(s) = &r.sensitivity {
+        println!("zeta by cluster definition (same fit samples as above):");
+        let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
+        for v in &s.variants {
+            match &v.error {
+                None => println!(
+                    "  {:<22} zeta = {} ± {}   shift = {} ± {}",
+                    v.column,
+                    opt(v.zeta),
+                    opt(v.zeta_err),
+                    opt(v.shift),
+                    opt(v.shift_err)
+                ),
+                Some(e) => println!("  {:<22} no fit: {e}", v.column),
+            }
+        }
+    }
     for note in &r.notes {
         eprintln!("note: {note}");
     }

@@ -17,7 +17,7 @@ const ERROR_COLUMNS: [&str; 2] = ["energy_ratio", "mean_mass"];
 
 /// Two sample times are the same if they agree to this relative precision; the engine writes
 /// them with full precision, so anything larger means a different schedule.
-const TIME_TOLERANCE: f64 = 1e-9;
+pub(crate) const TIME_TOLERANCE: f64 = 1e-9;
 
 /// The runs of one ensemble, column by column, with their mean.
 #[derive(Debug, Clone)]
@@ -108,6 +108,38 @@ impl Ensemble {
         };
         ensemble.mean = ensemble.mean_excluding(None);
         Ok(ensemble)
+    }
+
+    /// The same ensemble with column `name` replaced by `per_run[r]` for each run r (each at
+    /// least as long as the ensemble; longer columns are cut to its samples).
+    pub fn with_column(&self, name: &str, per_run: &[Vec<f64>]) -> Option<Self> {
+        let c = self.column_index(name)?;
+        if per_run.len() != self.runs.len()
+            || per_run.iter().any(|col| col.len() < self.num_samples())
+        {
+            return None;
+        }
+        let mut other = self.clone();
+        for (run, col) in other.runs.iter_mut().zip(per_run) {
+            run[c] = col[..self.num_samples()].to_vec();
+        }
+        other.mean = other.mean_excluding(None);
+        Some(other)
+    }
+
+    /// Column `name` of every run, cut to the ensemble's samples.
+    pub fn run_column(&self, name: &str) -> Option<Vec<Vec<f64>>> {
+        let c = self.column_index(name)?;
+        Some(self.runs.iter().map(|run| run[c].clone()).collect())
+    }
+
+    /// The ensemble without run `j` (a jackknife sample).
+    pub fn without_run(&self, j: usize) -> Self {
+        let mut other = self.clone();
+        other.runs.remove(j);
+        other.run_dirs.remove(j);
+        other.mean = other.mean_excluding(None);
+        other
     }
 
     pub fn num_runs(&self) -> usize {
@@ -248,8 +280,17 @@ fn column_index(columns: &[String], name: &str) -> Option<usize> {
     columns.iter().position(|c| c == name)
 }
 
-/// Reads a numeric CSV with a header row into (names, columns).
+/// Reads a run's `timeseries.csv` into (names, columns).
 fn read_timeseries(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), AnalysisError> {
+    read_columns(path, &REQUIRED_COLUMNS)
+}
+
+/// Reads a numeric CSV with a header row, which must name `required` and a strictly
+/// increasing `t` among them, into (names, columns).
+pub(crate) fn read_columns(
+    path: &Path,
+    required: &[&str],
+) -> Result<(Vec<String>, Vec<Vec<f64>>), AnalysisError> {
     let bad = |message: String| AnalysisError::BadFile {
         path: path.to_path_buf(),
         message,
@@ -265,11 +306,11 @@ fn read_timeseries(path: &Path) -> Result<(Vec<String>, Vec<Vec<f64>>), Analysis
         .iter()
         .map(|h| h.trim().to_string())
         .collect();
-    for name in REQUIRED_COLUMNS {
+    for name in required {
         if column_index(&header, name).is_none() {
             return Err(bad(format!(
                 "column '{name}' is missing; the analysis needs {}",
-                REQUIRED_COLUMNS.join(", ")
+                required.join(", ")
             )));
         }
     }

@@ -35,6 +35,7 @@ use serde::Serialize;
 use super::AnalysisError;
 use super::ensemble::Ensemble;
 use super::fit::{LineFit, fit_line, levenberg_marquardt, sliding_fits};
+use super::sensitivity::Sensitivity;
 
 pub const DEFAULT_WINDOW: f64 = 1.6;
 pub const DEFAULT_MIN_PARTICLES: f64 = 100.0;
@@ -207,6 +208,9 @@ pub struct ExponentReport {
     pub energy_fit_free: Option<EnergyFit>,
     pub mass_fit: Option<MassFit>,
     pub notes: Vec<String>,
+    /// How ζ moves with the cluster definition (granular gas runs with `clusters.csv`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sensitivity: Option<Sensitivity>,
 }
 
 /// The ensemble-mean curves and their instantaneous exponents, on the samples with t > 0 and
@@ -570,6 +574,7 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
         energy_fit_free,
         mass_fit,
         notes,
+        sensitivity: None,
     };
 
     let err_of = |name: &str| {
@@ -646,7 +651,7 @@ fn estimate(s: &Series, l: &Local, theta_rows: &[usize], zeta_rows: &[usize]) ->
     })
 }
 
-fn jackknife_error(xs: &[f64]) -> f64 {
+pub(crate) fn jackknife_error(xs: &[f64]) -> f64 {
     let k = xs.len() as f64;
     let mean = xs.iter().sum::<f64>() / k;
     ((k - 1.0) / k * xs.iter().map(|x| (x - mean).powi(2)).sum::<f64>()).sqrt()

@@ -9,6 +9,7 @@ pub mod ensemble;
 pub mod exponents;
 pub mod fit;
 pub mod plot;
+pub mod sensitivity;
 
 use std::path::PathBuf;
 

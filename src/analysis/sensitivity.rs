@@ -1,0 +1,218 @@
+//! How ζ of the granular gas moves with the cluster definition.
+//!
+//! A GGM run writes `clusters.csv` next to `timeseries.csv`: the mean cluster mass at the same
+//! sample times under the run's own definition and under φ_c × 0.8, × 1.2 and the grid cell
+//! × 0.5, × 2 (see [`crate::observe::sensitivity`]). Each variant replaces `mean_mass` in the
+//! ensemble and is fitted over the samples of the baseline's ζ fit (the same times), so that
+//! a shift measures the definition, not a different choice of range. The shifts' errors are
+//! jackknifed over runs on the differences: the variants are measured on the same
+//! configurations, so their fluctuations largely cancel in the shift.
+use std::path::Path;
+
+use serde::Serialize;
+
+use super::AnalysisError;
+use super::ensemble::{Ensemble, TIME_TOLERANCE, read_columns, write_csv};
+use super::exponents::{
+    AnalysisOptions, ExponentReport, Interval, RangeSelect, analyze, jackknife_error,
+};
+use crate::observe::sensitivity::{CLUSTERS_FILE, VARIANTS};
+
+/// The `sensitivity` object of `exponents.json`.
+#[derive(Debug, Clone, Serialize)]
+pub struct Sensitivity {
+    /// How the variants were fitted.
+    pub method: String,
+    /// The run's own definition first, then the variants, in the order of `clusters.csv`.
+    pub variants: Vec<Variant>,
+}
+
+/// ζ under one cluster definition.
+#[derive(Debug, Clone, Serialize)]
+pub struct Variant {
+    /// Its column in `clusters.csv`.
+    pub column: String,
+    pub phi_c_factor: f64,
+    pub cell_factor: f64,
+    /// Absent (with `error` saying why) where the fit failed.
+    pub zeta: Option<f64>,
+    pub zeta_err: Option<f64>,
+    pub zeta_sys: Option<f64>,
+    /// ζ of this variant minus ζ of the run's own definition.
+    pub shift: Option<f64>,
+    /// Jackknife error of the shift (absent for one run).
+    pub shift_err: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub error: Option<String>,
+}
+
+/// The sensitivity of `baseline` (the analysis of `ens`) to the cluster definition, or `None`
+/// when not every run has a `clusters.csv` (aggregation, or runs of older versions).
+pub fn cluster_sensitivity(
+    ens: &Ensemble,
+    opts: &AnalysisOptions,
+    baseline: &ExponentReport,
+) -> Result<Option<Sensitivity>, AnalysisError> {
+    let paths: Vec<_> = ens.run_dirs.iter().map(|d| d.join(CLUSTERS_FILE)).collect();
+    if !paths.iter().all(|p| p.is_file()) {
+        return Ok(None);
+    }
+    let times = ens
+        .run_column("t")
+        .expect("t is a required column of every run");
+    let mut required = vec!["t"];
+    required.extend(VARIANTS.iter().map(|v| v.0));
+    // per_variant[v][r]: variant v's mean mass in run r.
+    let mut per_variant = vec![Vec::new(); VARIANTS.len()];
+    for (path, run_t) in paths.iter().zip(&times) {
+        let (header, data) = read_columns(path, &required)?;
+        let col = |name: &str| &data[header.iter().position(|h| h == name).expect("required")];
+        let t = col("t");
+        if t.len() < run_t.len() {
+            return Err(AnalysisError::BadFile {
+                path: path.clone(),
+                message: format!(
+                    "it has {} rows but timeseries.csv has {}; both are written at the same sample times",
+                    t.len(),
+                    run_t.len()
+                ),
+            });
+        }
+        if let Some(i) = (0..run_t.len())
+            .find(|&i| (t[i] - run_t[i]).abs() > TIME_TOLERANCE * t[i].abs().max(run_t[i].abs()))
+        {
+            return Err(AnalysisError::BadFile {
+                path: path.clone(),
+                message: format!(
+                    "row {} has t = {} but timeseries.csv has t = {}; both are written at the same sample times",
+                    i + 1,
+                    t[i],
+                    run_t[i]
+                ),
+            });
+        }
+        for (v, (name, _, _)) in VARIANTS.iter().enumerate() {
+            per_variant[v].push(col(name).clone());
+        }
+    }
+
+    // The baseline's ζ samples by time, widened by the time tolerance so that its end samples
+    // are inside.
+    let r = &baseline.zeta_range;
+    let range = Interval {
+        lo: r.t_min * (1.0 - TIME_TOLERANCE),
+        hi: r.t_max * (1.0 + TIME_TOLERANCE),
+    };
+    let fixed = AnalysisOptions {
+        zeta: RangeSelect::Time(range),
+        ..opts.clone()
+    };
+    let ensembles: Vec<Ensemble> = per_variant
+        .iter()
+        .map(|cols| {
+            ens.with_column("mean_mass", cols)
+                .expect("the columns were checked against the ensemble's samples")
+        })
+        .collect();
+    let fits: Vec<Result<ExponentReport, AnalysisError>> = ensembles
+        .iter()
+        .map(|e| analyze(e, &fixed).map(|a| a.report))
+        .collect();
+    // Leave-one-out ζ of every variant, for the jackknife of the shifts.
+    let k = ens.num_runs();
+    let left_out: Vec<Option<Vec<f64>>> = ensembles
+        .iter()
+        .map(|e| {
+            (k > 1)
+                .then(|| {
+                    (0..k)
+                        .map(|j| {
+                            analyze(&e.without_run(j), &fixed)
+                                .ok()
+                                .map(|a| a.report.zeta)
+                        })
+                        .collect::<Option<Vec<f64>>>()
+                })
+                .flatten()
+        })
+        .collect();
+    let base_zeta = fits[0].as_ref().ok().map(|f| f.zeta);
+    let variants = VARIANTS
+        .iter()
+        .zip(&fits)
+        .zip(&left_out)
+        .map(|((&(column, phi_c_factor, cell_factor), fit), loo)| {
+            let shift_err = match (loo, &left_out[0]) {
+                (Some(v), Some(b)) => {
+                    let d: Vec<f64> = v.iter().zip(b).map(|(x, y)| x - y).collect();
+                    Some(jackknife_error(&d))
+                }
+                _ => None,
+            };
+            match fit {
+                Ok(f) => Variant {
+                    column: column.into(),
+                    phi_c_factor,
+                    cell_factor,
+                    zeta: Some(f.zeta),
+                    zeta_err: Some(f.zeta_err),
+                    zeta_sys: Some(f.zeta_sys),
+                    shift: base_zeta.map(|b| f.zeta - b),
+                    shift_err,
+                    error: None,
+                },
+                Err(e) => Variant {
+                    column: column.into(),
+                    phi_c_factor,
+                    cell_factor,
+                    zeta: None,
+                    zeta_err: None,
+                    zeta_sys: None,
+                    shift: None,
+                    shift_err: None,
+                    error: Some(e.to_string()),
+                },
+            }
+        })
+        .collect();
+    Ok(Some(Sensitivity {
+        method: format!(
+            "each column of {CLUSTERS_FILE} replaces mean_mass and is fitted over the samples of the baseline's zeta fit (t = {:.4e}..{:.4e}); shift = zeta - zeta(mean_mass), its error jackknifed over runs on the differences",
+            r.t_min, r.t_max
+        ),
+        variants,
+    }))
+}
+
+/// Writes the sensitivity as a table, one row per variant (empty fields where a fit failed).
+pub fn write_sensitivity_csv(s: &Sensitivity, path: &Path) -> Result<(), AnalysisError> {
+    let header = [
+        "column",
+        "phi_c_factor",
+        "cell_factor",
+        "zeta",
+        "zeta_err",
+        "zeta_sys",
+        "shift",
+        "shift_err",
+    ]
+    .map(String::from);
+    let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
+    let rows: Vec<Vec<String>> = s
+        .variants
+        .iter()
+        .map(|v| {
+            vec![
+                v.column.clone(),
+                v.phi_c_factor.to_string(),
+                v.cell_factor.to_string(),
+                opt(v.zeta),
+                opt(v.zeta_err),
+                opt(v.zeta_sys),
+                opt(v.shift),
+                opt(v.shift_err),
+            ]
+        })
+        .collect();
+    write_csv(path, &header, &rows)
+}
