@@ -18,7 +18,7 @@ use crate::sim::config::max_initial_phi;
 use crate::sim::{CollapseGuard, Model, VelocityDistribution};
 
 /// The built-in targets, in the paper's order, with their files.
-pub const BUILTIN: [(&str, &str); 11] = [
+pub const BUILTIN: [(&str, &str); 13] = [
     ("table1", include_str!("../../../assets/paper/table1.toml")),
     ("table2", include_str!("../../../assets/paper/table2.toml")),
     ("fig2", include_str!("../../../assets/paper/fig2.toml")),
@@ -30,6 +30,14 @@ pub const BUILTIN: [(&str, &str); 11] = [
     ("fig9", include_str!("../../../assets/paper/fig9.toml")),
     ("fig11", include_str!("../../../assets/paper/fig11.toml")),
     ("fig12", include_str!("../../../assets/paper/fig12.toml")),
+    (
+        "ggm-clusters",
+        include_str!("../../../assets/paper/ggm-clusters.toml"),
+    ),
+    (
+        "ggm-guard",
+        include_str!("../../../assets/paper/ggm-guard.toml"),
+    ),
 ];
 
 /// How big the reproduction is.
@@ -64,6 +72,8 @@ pub struct TargetFile {
     pub model: Option<Model>,
     pub dim: Option<usize>,
     pub e: Option<f64>,
+    /// The collapse guard's tc (granular gas) [default: that of `clump run`].
+    pub tc: Option<f64>,
     pub scale: Scales,
     #[serde(rename = "case")]
     pub cases: Vec<CaseSpec>,
@@ -105,6 +115,7 @@ pub struct CaseSpec {
     pub dim: Option<usize>,
     pub phi: f64,
     pub e: Option<f64>,
+    pub tc: Option<f64>,
     #[serde(default)]
     pub scale: CaseScales,
     /// The paper's numbers for this case.
@@ -342,6 +353,21 @@ impl TargetFile {
                 }
                 _ => {}
             }
+            let tc = spec.tc.or(self.tc);
+            match (model, tc) {
+                (Model::Bam, Some(_)) => {
+                    return Err(at(
+                        "tc is the granular gas's collapse guard; remove it for model = \"bam\""
+                            .into(),
+                    ));
+                }
+                (_, Some(tc)) if !(tc >= 0.0 && tc.is_finite()) => {
+                    return Err(at(format!(
+                        "tc = {tc} is not allowed; use a finite time ≥ 0 (0 switches the guard off)"
+                    )));
+                }
+                _ => {}
+            }
             let own = match scale {
                 Scale::Quick => spec.scale.quick.as_ref(),
                 Scale::Paper => spec.scale.paper.as_ref(),
@@ -386,7 +412,7 @@ impl TargetFile {
                     "scale.{scale}.t_end = {t_end} is not allowed; use a finite time > 0"
                 )));
             }
-            let plan = run_args(model, dim, spec.phi, n, box_len, e, t_end, seed)
+            let plan = run_args(model, dim, spec.phi, n, box_len, e, tc, t_end, seed)
                 .plan()
                 .map_err(|err| at(format!("{scale} scale: {err}")))?;
             let slug = slug(&plan);
@@ -492,6 +518,7 @@ fn run_args(
     n: Option<usize>,
     box_len: Option<f64>,
     e: Option<f64>,
+    tc: Option<f64>,
     t_end: f64,
     seed: u64,
 ) -> RunArgs {
@@ -506,7 +533,7 @@ fn run_args(
             box_len,
             e: e.unwrap_or(1.0),
             seed,
-            tc: CollapseGuard::default().tc,
+            tc: tc.unwrap_or(CollapseGuard::default().tc),
             elastic_below: 0.0,
             velocities: VelocityDistribution::Gaussian,
         },
@@ -527,8 +554,9 @@ fn run_args(
     }
 }
 
-/// A directory name that identifies the plan: model, dimension, φ, size, e, t_end and seed,
-/// so that targets sharing a system share its runs and no two plans share a directory.
+/// A directory name that identifies the plan: model, dimension, φ, size, e, tc (where not the
+/// default), t_end and seed, so that targets sharing a system share its runs and no two plans
+/// share a directory.
 fn slug(plan: &RunPlan) -> String {
     let s = &plan.sim;
     let model = match s.model {
@@ -538,6 +566,9 @@ fn slug(plan: &RunPlan) -> String {
     let mut slug = format!("{model}-{}d-phi{}-n{}", s.dim, trim(s.phi), s.n);
     if s.model == Model::Ggm {
         slug.push_str(&format!("-e{}", trim(s.e)));
+        if s.guard.tc != CollapseGuard::default().tc {
+            slug.push_str(&format!("-tc{:e}", s.guard.tc));
+        }
     }
     slug.push_str(&format!("-t{:e}", plan.t_end));
     if s.seed != 1 {
