@@ -101,8 +101,8 @@ const SYSTEMS: [System; 7] = [
 
 pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
     println!(
-        "{:<22} {:>9} {:>13} {:>11} {:>10} {:>10}",
-        "system", "N", "collisions/s", "events/coll", "bytes/part", "wall s"
+        "{:<22} {:>9} {:>13} {:>11} {:>10} {:>10} {:>13}",
+        "system", "N", "collisions/s", "events/coll", "bytes/part", "wall s", "coll/cpu-s"
     );
     for system in &SYSTEMS {
         if args
@@ -125,28 +125,35 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
         )?;
         let mut sim = AnySimulation::new(&config)?;
         let started;
+        let cpu_started;
         let before;
         if let Some(t_end) = system.t_end {
             before = sim.counters();
             started = Instant::now();
+            cpu_started = cpu_seconds();
             sim.advance_to(t_end)?;
         } else {
             sim.advance_collisions(n as u64)?;
             before = sim.counters();
             started = Instant::now();
+            cpu_started = cpu_seconds();
             sim.advance_collisions((args.collisions_per_particle * n as f64) as u64)?;
         }
         let wall = started.elapsed().as_secs_f64();
+        let cpu = cpu_seconds()
+            .zip(cpu_started)
+            .map(|(end, start)| end - start);
         let after = sim.counters();
         let collisions = after.collisions - before.collisions;
         println!(
-            "{:<22} {:>9} {:>13.3e} {:>11.3} {:>10.1} {:>10.2}",
+            "{:<22} {:>9} {:>13.3e} {:>11.3} {:>10.1} {:>10.2} {:>13}",
             system.name,
             n,
             collisions as f64 / wall,
             (after.events - before.events) as f64 / collisions.max(1) as f64,
             sim.bytes() as f64 / n as f64,
-            wall
+            wall,
+            cpu.map_or("-".into(), |c| format!("{:.3e}", collisions as f64 / c))
         );
     }
     if let Some(peak) = peak_memory_bytes() {
@@ -162,4 +169,11 @@ fn peak_memory_bytes() -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
     let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
     Some(line.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
+}
+
+/// CPU time of the calling thread so far (from /proc, nanosecond resolution): throughput per CPU
+/// second is far less disturbed than per wall second when other jobs share the cores.
+fn cpu_seconds() -> Option<f64> {
+    let stat = std::fs::read_to_string("/proc/thread-self/schedstat").ok()?;
+    Some(stat.split_whitespace().next()?.parse::<f64>().ok()? * 1e-9)
 }

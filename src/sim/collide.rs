@@ -26,6 +26,39 @@ pub fn contact_time<const D: usize>(dr: &Vector<D>, dv: &Vector<D>, contact: f64
     c / (discriminant.sqrt() - b)
 }
 
+/// Like [`contact_time`], but any time not below `horizon` may come back as infinity: the
+/// prediction only wants the earliest contact, and `horizon` is the earliest found so far.
+///
+/// For an approaching pair (b < 0) apart (c > 0), a > 0 and so the discriminant b² − ac is below
+/// b²: √disc − b < −2b, and the contact time c / (√disc − b) exceeds c / (−2b). When that lower
+/// bound already reaches the horizon the pair cannot be the earliest, and the square root and
+/// division are skipped. (The bound needs no square root, only one multiplication.)
+#[inline(always)]
+pub fn contact_time_before<const D: usize>(
+    dr: &Vector<D>,
+    dv: &Vector<D>,
+    contact: f64,
+    horizon: f64,
+) -> f64 {
+    let b = dot(dr, dv);
+    if b >= 0.0 {
+        return f64::INFINITY;
+    }
+    let c = norm2(dr) - contact * contact;
+    if c <= 0.0 {
+        return 0.0;
+    }
+    if c >= -2.0 * b * horizon {
+        return f64::INFINITY;
+    }
+    let a = norm2(dv);
+    let discriminant = b * b - a * c;
+    if discriminant <= 0.0 {
+        return f64::INFINITY;
+    }
+    c / (discriminant.sqrt() - b)
+}
+
 /// How a contact changes the pair: the model's collision rule.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum CollisionRule {

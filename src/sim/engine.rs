@@ -10,7 +10,7 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
 use super::cells::{Grid, NONE};
-use super::collide::{CollapseGuard, CollisionRule, bounce, contact_time, merge};
+use super::collide::{CollapseGuard, CollisionRule, bounce, contact_time_before, merge};
 use super::config::SimConfig;
 use super::init::{self, Placement};
 use super::queue::EventQueue;
@@ -114,8 +114,10 @@ pub struct Counters {
 /// advances (an inelastic collapse the guard did not catch).
 const STALL_EVENTS: u64 = 10_000_000;
 
-/// Target mean occupancy of a cell: larger cells mean fewer crossings but more pairs per scan.
-const CELL_OCCUPANCY: f64 = 1.0;
+/// Target mean occupancy of a cell in aggregation, where the cells must leave room for the spheres
+/// to grow (a sphere larger than its cell forces a regrid, an O(N) rebuild with every prediction
+/// redone): at this density-based size the regrids stay rare.
+const MERGE_CELL_OCCUPANCY: f64 = 1.0;
 
 /// Events per particle between two re-sortings of the particles by cell.
 const REORDER_EVENTS_PER_PARTICLE: u64 = 2;
@@ -578,11 +580,17 @@ impl<const D: usize> Simulation<D> {
     }
 
     #[inline(always)]
-    fn pair_time(&self, i: usize, k: usize) -> f64 {
+    fn pair_time(&self, i: usize, k: usize, best: f64) -> f64 {
         let dr = self.separation_now(i, k);
         let (bi, bk) = (&self.bodies[i], &self.bodies[k]);
         let dv = sub(&bk.vel, &bi.vel);
-        self.time + contact_time(&dr, &dv, 0.5 * (bi.diameter + bk.diameter))
+        self.time
+            + contact_time_before(
+                &dr,
+                &dv,
+                0.5 * (bi.diameter + bk.diameter),
+                best - self.time,
+            )
     }
 
     #[inline(always)]
@@ -620,7 +628,7 @@ impl<const D: usize> Simulation<D> {
         let mut count = 0;
         let mut evaluate = |sim: &Self, candidates: &[u32]| {
             for &k in candidates {
-                let t = sim.pair_time(i, k as usize);
+                let t = sim.pair_time(i, k as usize, best);
                 if t < best {
                     best = t;
                     partner = k;
@@ -883,9 +891,19 @@ impl<const D: usize> Simulation<D> {
         self.alive = vec![true; live.len()];
         self.n_alive = live.len();
         self.n_at_regrid = live.len();
-        let volume = self.box_len.powi(D as i32);
-        let spacing = (CELL_OCCUPANCY * volume / self.n_alive.max(1) as f64).powf(1.0 / D as f64);
-        let side = self.max_diameter.max(spacing);
+        // With fixed sizes the smallest legal cell (the largest contact distance) is the fastest:
+        // fewer candidates per prediction outweigh the extra crossings, at every density
+        // measured (3D φ = 0.3: +22%, φ = 0.1: +40% against cells of unit occupancy). Growing
+        // spheres get room to grow instead.
+        let side = match self.rule {
+            CollisionRule::Merge => {
+                let volume = self.box_len.powi(D as i32);
+                let spacing = (MERGE_CELL_OCCUPANCY * volume / self.n_alive.max(1) as f64)
+                    .powf(1.0 / D as f64);
+                self.max_diameter.max(spacing)
+            }
+            CollisionRule::Restitution { .. } => self.max_diameter,
+        };
         self.grid = Grid::new(self.box_len, side, self.n_alive);
         for i in 0..self.n_alive {
             let coord = self.grid.coord_of(&self.bodies[i].pos);
