@@ -101,8 +101,15 @@ const SYSTEMS: [System; 7] = [
 
 pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
     println!(
-        "{:<22} {:>9} {:>13} {:>11} {:>10} {:>10} {:>13}",
-        "system", "N", "collisions/s", "events/coll", "bytes/part", "wall s", "coll/cpu-s"
+        "{:<22} {:>9} {:>13} {:>11} {:>10} {:>10} {:>13} {:>11}",
+        "system",
+        "N",
+        "collisions/s",
+        "events/coll",
+        "bytes/part",
+        "wall s",
+        "coll/cpu-s",
+        "cross/stale"
     );
     for system in &SYSTEMS {
         if args
@@ -146,14 +153,16 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
         let after = sim.counters();
         let collisions = after.collisions - before.collisions;
         println!(
-            "{:<22} {:>9} {:>13.3e} {:>11.3} {:>10.1} {:>10.2} {:>13}",
+            "{:<22} {:>9} {:>13.3e} {:>11.3} {:>10.1} {:>10.2} {:>13} {:>5.2}/{:<5.2}",
             system.name,
             n,
             collisions as f64 / wall,
             (after.events - before.events) as f64 / collisions.max(1) as f64,
             sim.bytes() as f64 / n as f64,
             wall,
-            cpu.map_or("-".into(), |c| format!("{:.3e}", collisions as f64 / c))
+            cpu.map_or("-".into(), |c| format!("{:.3e}", collisions as f64 / c)),
+            (after.cell_crossings - before.cell_crossings) as f64 / collisions.max(1) as f64,
+            (after.stale_events - before.stale_events) as f64 / collisions.max(1) as f64,
         );
     }
     if let Some(peak) = peak_memory_bytes() {

@@ -639,7 +639,10 @@ impl<const D: usize> Simulation<D> {
             let mut k = self.grid.head[c as usize];
             while k != NONE {
                 if k as usize != i {
-                    prefetch(&self.bodies[k as usize]);
+                    // A body need not start a cache line: ask for the line of its last field too.
+                    let body = &self.bodies[k as usize];
+                    prefetch(body);
+                    prefetch(&body.diameter);
                     candidates[count] = k;
                     count += 1;
                     if count == CHUNK {
