@@ -119,8 +119,10 @@ const STALL_EVENTS: u64 = 10_000_000;
 /// redone): at this density-based size the regrids stay rare.
 const MERGE_CELL_OCCUPANCY: f64 = 1.0;
 
-/// Events per particle between two re-sortings of the particles by cell.
-const REORDER_EVENTS_PER_PARTICLE: u64 = 2;
+/// Events per particle between two re-sortings of the particles by cell. A re-sort is an O(N)
+/// rebuild of every array and the queue; locality decays slowly enough that rarer ones pay
+/// (measured against 1, 2, 5, 20: 10 was best or level at both densities and in 2D).
+const REORDER_EVENTS_PER_PARTICLE: u64 = 10;
 
 /// Two spheres closer than their contact distance by more than this fraction overlap (after a
 /// merge); below it the difference is round-off.
@@ -547,6 +549,14 @@ impl<const D: usize> Simulation<D> {
         }
         self.time = t;
         self.counters.events += 1;
+        // Ask now for what the next event will read first, so that its misses overlap this
+        // event's work.
+        if let Some(n) = self.queue.runner_up() {
+            prefetch(&self.bodies[n]);
+            prefetch(&self.bodies[n].diameter);
+            prefetch(&self.predictions[n]);
+            prefetch(&self.grid.coord[n]);
+        }
         let p = self.predictions[i];
         if p.crossing_time <= p.collision_time {
             self.cross(i);

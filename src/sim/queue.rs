@@ -43,6 +43,20 @@ impl EventQueue {
         (t, i as usize)
     }
 
+    /// The particle most likely to have the event after the earliest: the earliest child of
+    /// the root (exactly the next one unless the current event files an earlier one).
+    #[inline]
+    pub fn runner_up(&self) -> Option<usize> {
+        let end = self.heap.len().min(ARITY + 1);
+        let mut best: Option<(f64, u32)> = None;
+        for &(t, i) in self.heap.get(1..end)? {
+            if best.is_none_or(|(b, _)| t < b) {
+                best = Some((t, i));
+            }
+        }
+        best.map(|(_, i)| i as usize)
+    }
+
     pub fn time_of(&self, particle: usize) -> f64 {
         self.heap[self.slot[particle] as usize].0
     }
