@@ -10,7 +10,7 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
 use super::cells::{Grid, NONE};
-use super::collide::{CollapseGuard, CollisionRule, bounce, contact_time, merge};
+use super::collide::{CollapseGuard, CollisionRule, bounce, contact_time_before, merge};
 use super::config::SimConfig;
 use super::init::{self, Placement};
 use super::queue::EventQueue;
@@ -114,11 +114,15 @@ pub struct Counters {
 /// advances (an inelastic collapse the guard did not catch).
 const STALL_EVENTS: u64 = 10_000_000;
 
-/// Target mean occupancy of a cell: larger cells mean fewer crossings but more pairs per scan.
-const CELL_OCCUPANCY: f64 = 1.0;
+/// Target mean occupancy of a cell in aggregation, where the cells must leave room for the spheres
+/// to grow (a sphere larger than its cell forces a regrid, an O(N) rebuild with every prediction
+/// redone): at this density-based size the regrids stay rare.
+const MERGE_CELL_OCCUPANCY: f64 = 1.0;
 
-/// Events per particle between two re-sortings of the particles by cell.
-const REORDER_EVENTS_PER_PARTICLE: u64 = 2;
+/// Events per particle between two re-sortings of the particles by cell. A re-sort is an O(N)
+/// rebuild of every array and the queue; locality decays slowly enough that rarer ones pay
+/// (measured against 1, 2, 5, 20: 10 was best or level at both densities and in 2D).
+const REORDER_EVENTS_PER_PARTICLE: u64 = 10;
 
 /// Two spheres closer than their contact distance by more than this fraction overlap (after a
 /// merge); below it the difference is round-off.
@@ -542,6 +546,14 @@ impl<const D: usize> Simulation<D> {
         }
         self.time = t;
         self.counters.events += 1;
+        // Ask now for what the next event will read first, so that its misses overlap this
+        // event's work.
+        if let Some(n) = self.queue.runner_up() {
+            prefetch(&self.bodies[n]);
+            prefetch(&self.bodies[n].diameter);
+            prefetch(&self.predictions[n]);
+            prefetch(&self.grid.coord[n]);
+        }
         let p = self.predictions[i];
         if p.crossing_time <= p.collision_time {
             self.cross(i);
@@ -575,11 +587,17 @@ impl<const D: usize> Simulation<D> {
     }
 
     #[inline(always)]
-    fn pair_time(&self, i: usize, k: usize) -> f64 {
+    fn pair_time(&self, i: usize, k: usize, best: f64) -> f64 {
         let dr = self.separation_now(i, k);
         let (bi, bk) = (&self.bodies[i], &self.bodies[k]);
         let dv = sub(&bk.vel, &bi.vel);
-        self.time + contact_time(&dr, &dv, 0.5 * (bi.diameter + bk.diameter))
+        self.time
+            + contact_time_before(
+                &dr,
+                &dv,
+                0.5 * (bi.diameter + bk.diameter),
+                best - self.time,
+            )
     }
 
     #[inline(always)]
@@ -617,7 +635,7 @@ impl<const D: usize> Simulation<D> {
         let mut count = 0;
         let mut evaluate = |sim: &Self, candidates: &[u32]| {
             for &k in candidates {
-                let t = sim.pair_time(i, k as usize);
+                let t = sim.pair_time(i, k as usize, best);
                 if t < best {
                     best = t;
                     partner = k;
@@ -628,7 +646,10 @@ impl<const D: usize> Simulation<D> {
             let mut k = self.grid.head[c as usize];
             while k != NONE {
                 if k as usize != i {
-                    prefetch(&self.bodies[k as usize]);
+                    // A body need not start a cache line: ask for the line of its last field too.
+                    let body = &self.bodies[k as usize];
+                    prefetch(body);
+                    prefetch(&body.diameter);
                     candidates[count] = k;
                     count += 1;
                     if count == CHUNK {
@@ -880,9 +901,19 @@ impl<const D: usize> Simulation<D> {
         self.alive = vec![true; live.len()];
         self.n_alive = live.len();
         self.n_at_regrid = live.len();
-        let volume = self.box_len.powi(D as i32);
-        let spacing = (CELL_OCCUPANCY * volume / self.n_alive.max(1) as f64).powf(1.0 / D as f64);
-        let side = self.max_diameter.max(spacing);
+        // With fixed sizes the smallest legal cell (the largest contact distance) is the fastest:
+        // fewer candidates per prediction outweigh the extra crossings, at every density
+        // measured (3D φ = 0.3: +22%, φ = 0.1: +40% against cells of unit occupancy). Growing
+        // spheres get room to grow instead.
+        let side = match self.rule {
+            CollisionRule::Merge => {
+                let volume = self.box_len.powi(D as i32);
+                let spacing = (MERGE_CELL_OCCUPANCY * volume / self.n_alive.max(1) as f64)
+                    .powf(1.0 / D as f64);
+                self.max_diameter.max(spacing)
+            }
+            CollisionRule::Restitution { .. } => self.max_diameter,
+        };
         self.grid = Grid::new(self.box_len, side, self.n_alive);
         for i in 0..self.n_alive {
             let coord = self.grid.coord_of(&self.bodies[i].pos);
