@@ -131,6 +131,8 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
             VelocityDistribution::Gaussian,
         )?;
         let mut sim = AnySimulation::new(&config)?;
+        // Taken before the run: aggregation frees most of its memory as spheres merge.
+        let bytes = sim.bytes();
         let started;
         let cpu_started;
         let before;
@@ -158,7 +160,7 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
             n,
             collisions as f64 / wall,
             (after.events - before.events) as f64 / collisions.max(1) as f64,
-            sim.bytes() as f64 / n as f64,
+            bytes as f64 / n as f64,
             wall,
             cpu.map_or("-".into(), |c| format!("{:.3e}", collisions as f64 / c)),
             (after.cell_crossings - before.cell_crossings) as f64 / collisions.max(1) as f64,
