@@ -7,20 +7,27 @@ pub mod xyz;
 
 use std::fs::File;
 use std::io::{BufWriter, Seek, Write};
+use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
 use crate::observe::Row;
 
-/// Writes `timeseries.csv` row by row, flushing each so that a crash loses nothing written.
-pub struct TimeseriesWriter {
+/// Writes a CSV file row by row, flushing each so that a crash loses nothing written, and a
+/// checkpoint can record its length for a resumed run to continue it exactly.
+pub struct CsvLog<R> {
     writer: csv::Writer<BufWriter<File>>,
+    rows: PhantomData<R>,
 }
 
-impl TimeseriesWriter {
+/// `timeseries.csv`.
+pub type TimeseriesWriter = CsvLog<Row>;
+
+impl<R: serde::Serialize> CsvLog<R> {
     pub fn create(path: &Path) -> std::io::Result<Self> {
         let file = File::create(path)?;
         Ok(Self {
             writer: csv::Writer::from_writer(BufWriter::new(file)),
+            rows: PhantomData,
         })
     }
 
@@ -38,7 +45,10 @@ impl TimeseriesWriter {
         let writer = csv::WriterBuilder::new()
             .has_headers(keep == 0)
             .from_writer(BufWriter::new(file));
-        Ok(Self { writer })
+        Ok(Self {
+            writer,
+            rows: PhantomData,
+        })
     }
 
     /// Bytes in the file so far (everything written is flushed).
@@ -46,7 +56,7 @@ impl TimeseriesWriter {
         self.writer.get_ref().get_ref().metadata().map(|m| m.len())
     }
 
-    pub fn write(&mut self, row: &Row) -> std::io::Result<()> {
+    pub fn write(&mut self, row: &R) -> std::io::Result<()> {
         self.writer.serialize(row).map_err(std::io::Error::other)?;
         self.writer.flush()
     }

@@ -4,10 +4,6 @@
 //! which the paper fixes only partly), so every GGM run also records the mean cluster mass
 //! under nearby definitions; `clump analyze` then reports how ζ moves with them.
 
-use std::fs::File;
-use std::io::{BufWriter, Seek};
-use std::path::Path;
-
 use serde::{Deserialize, Serialize};
 
 use super::ClusterDefinition;
@@ -66,46 +62,8 @@ impl ClusterRow {
     }
 }
 
-/// Writes `clusters.csv` row by row, flushed, so that a checkpoint can record its length and a
-/// resumed run continue it exactly as `timeseries.csv` is continued.
-pub struct ClustersWriter {
-    writer: csv::Writer<BufWriter<File>>,
-}
-
-impl ClustersWriter {
-    pub fn create(path: &Path) -> std::io::Result<Self> {
-        Ok(Self {
-            writer: csv::Writer::from_writer(BufWriter::new(File::create(path)?)),
-        })
-    }
-
-    /// Continues a file after its first `keep` bytes, dropping the rows written after the
-    /// checkpoint that is being resumed.
-    pub fn resume(path: &Path, keep: u64) -> std::io::Result<Self> {
-        let mut file = std::fs::OpenOptions::new().write(true).open(path)?;
-        if file.metadata()?.len() < keep {
-            return Err(std::io::Error::other(format!(
-                "it is shorter than the {keep} bytes checkpointed"
-            )));
-        }
-        file.set_len(keep)?;
-        file.seek(std::io::SeekFrom::End(0))?;
-        let writer = csv::WriterBuilder::new()
-            .has_headers(keep == 0)
-            .from_writer(BufWriter::new(file));
-        Ok(Self { writer })
-    }
-
-    /// Bytes in the file so far (everything written is flushed).
-    pub fn bytes(&self) -> std::io::Result<u64> {
-        self.writer.get_ref().get_ref().metadata().map(|m| m.len())
-    }
-
-    pub fn write(&mut self, row: &ClusterRow) -> std::io::Result<()> {
-        self.writer.serialize(row).map_err(std::io::Error::other)?;
-        self.writer.flush()
-    }
-}
+/// `clusters.csv`, written and resumed like `timeseries.csv`.
+pub type ClustersWriter = crate::io::CsvLog<ClusterRow>;
 
 #[cfg(test)]
 mod tests {
