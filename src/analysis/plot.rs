@@ -11,8 +11,8 @@ use plotters::prelude::*;
 use super::AnalysisError;
 use super::exponents::Analysis;
 
-const SIZE: (u32, u32) = (1100, 800);
-const FONT: &str = "sans-serif";
+pub(crate) const SIZE: (u32, u32) = (1100, 800);
+pub(crate) const FONT: &str = "sans-serif";
 const FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 const DATA: RGBColor = RGBColor(31, 119, 180);
@@ -74,7 +74,8 @@ pub fn write_plots(analysis: &Analysis, out: &Path) -> Result<Vec<PathBuf>, Anal
     Ok(written)
 }
 
-fn register_font() -> Result<(), AnalysisError> {
+/// Makes the embedded font known to plotters (once): no system fonts are needed at run time.
+pub(crate) fn register_font() -> Result<(), AnalysisError> {
     static REGISTERED: OnceLock<bool> = OnceLock::new();
     let ok = *REGISTERED.get_or_init(|| {
         plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES).is_ok()
@@ -114,7 +115,7 @@ fn pm(v: f64, e: f64) -> String {
 }
 
 /// Samples of c·x^p over the given range, evenly in ln x.
-fn power_law(c: f64, p: f64, x0: f64, x1: f64) -> Vec<(f64, f64)> {
+pub(crate) fn power_law(c: f64, p: f64, x0: f64, x1: f64) -> Vec<(f64, f64)> {
     (0..=100)
         .map(|k| {
             let x = x0 * (x1 / x0).powf(k as f64 / 100.0);
@@ -520,7 +521,7 @@ fn velocity_figure(a: &Analysis) -> Figure {
 }
 
 /// Tick labels: powers of ten as 10^k with superscripts, other values compactly.
-fn tick(v: f64) -> String {
+pub(crate) fn tick(v: f64) -> String {
     if v > 0.0 {
         let e = v.log10();
         if (e - e.round()).abs() < 1e-6 && e.abs() >= 3.0 {

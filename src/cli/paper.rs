@@ -20,10 +20,11 @@ use clap::Args;
 use plotters::prelude::SeriesLabelPosition;
 use rayon::prelude::*;
 
-use self::chart::{BLACK_LINE, Chart, PALETTE, Series, power_law};
+use self::chart::{BLACK_LINE, Chart, PALETTE, Series};
 use self::preset::{Case, Figure, FigureKind, Guide, Scale, Target};
 use super::ensemble::{Existing, Progress, run_ensemble};
 use crate::analysis::exponents::{Analysis, DEFAULT_MIN_PARTICLES, DEFAULT_WINDOW};
+use crate::analysis::plot::power_law;
 use crate::analysis::{AnalysisOptions, AnalyzeArgs, Ensemble, analyze, run_analyze};
 use crate::sim::Model;
 

@@ -1,18 +1,15 @@
 //! A small multi-series chart for the paper figures, where several ensembles share one plot.
 //!
-//! `analysis::plot` draws one ensemble per figure and keeps its drawing types private, so
-//! this is the same approach (plotters into a memory buffer, PNG through `image`, the DejaVu
-//! font compiled in) for many series.
+//! `analysis::plot` draws one ensemble per figure; this draws many series the same way
+//! (plotters into a memory buffer, PNG through `image`), with its size, embedded font and tick
+//! labels.
 use std::path::Path;
-use std::sync::OnceLock;
 
 use anyhow::anyhow;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-const SIZE: (u32, u32) = (1100, 800);
-const FONT: &str = "sans-serif";
-const FONT_BYTES: &[u8] = include_bytes!("../../../assets/fonts/DejaVuSans.ttf");
+use crate::analysis::plot::{FONT, SIZE, register_font, tick};
 
 /// Distinct colours for the cases (matplotlib's tab10), in order.
 pub const PALETTE: [RGBColor; 8] = [
@@ -331,48 +328,3 @@ impl Chart {
 }
 
 type DrawResult = Result<(), Box<dyn std::error::Error>>;
-
-fn register_font() -> anyhow::Result<()> {
-    static REGISTERED: OnceLock<bool> = OnceLock::new();
-    let ok = *REGISTERED.get_or_init(|| {
-        plotters::style::register_font(FONT, FontStyle::Normal, FONT_BYTES).is_ok()
-    });
-    if ok {
-        Ok(())
-    } else {
-        Err(anyhow!("the embedded font could not be loaded"))
-    }
-}
-
-/// Samples of c·x^p, evenly in ln x over x0..x1.
-pub fn power_law(c: f64, p: f64, x0: f64, x1: f64) -> Vec<(f64, f64)> {
-    (0..=60)
-        .map(|k| {
-            let x = x0 * (x1 / x0).powf(k as f64 / 60.0);
-            (x, c * x.powf(p))
-        })
-        .collect()
-}
-
-/// Tick labels: powers of ten as 10^k with superscripts, other values compactly.
-fn tick(v: f64) -> String {
-    if v > 0.0 {
-        let e = v.log10();
-        if (e - e.round()).abs() < 1e-6 && e.abs() >= 3.0 {
-            return format!("10{}", superscript(e.round() as i32));
-        }
-    }
-    let s = format!("{v:.4}");
-    let s = s.trim_end_matches('0').trim_end_matches('.');
-    if s == "-0" { "0".into() } else { s.into() }
-}
-
-fn superscript(k: i32) -> String {
-    k.to_string()
-        .chars()
-        .map(|c| match c {
-            '-' => '⁻',
-            d => ['⁰', '¹', '²', '³', '⁴', '⁵', '⁶', '⁷', '⁸', '⁹'][d as usize - '0' as usize],
-        })
-        .collect()
-}
