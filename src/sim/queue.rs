@@ -1,134 +1,407 @@
-//! The event queue: one entry per particle (its earliest predicted event), in an indexed 4-ary
-//! heap so that a particle's entry can be moved in place when its prediction changes. Keys sit
-//! beside the indices so that sifting reads one array, and the four children of a node share a
-//! cache line: half the depth of a binary heap for the same number of memory accesses per level.
+//! The event queue: one entry per particle (its earliest predicted event), in a calendar queue
+//! (Paul, J. Comput. Phys. 221, 615 (2007)), so that filing an event costs O(1) instead of the
+//! O(log N) sift of a heap, which is a cache miss per level once N is large.
+//!
+//! Time is cut into buckets of equal width. Events of the current bucket (and any filed for an
+//! earlier one) sit in a small binary heap; later events within one turn of the calendar sit
+//! unsorted in per-bucket doubly linked lists; events beyond it in an overflow list, sorted into
+//! buckets as the calendar turns; events that never happen (infinite time) nowhere. Only the
+//! monotonicity of `t ↦ floor(t / width)` matters for correctness: the width only sets speed.
 
-const ARITY: usize = 4;
+/// Marks in `place` for particles not in the heap (a heap particle's place is its heap slot).
+const IN_BUCKET: u32 = u32::MAX - 2;
+const IN_OVERFLOW: u32 = u32::MAX - 1;
+const NEVER: u32 = u32::MAX;
+const NIL: u32 = u32::MAX;
 
-#[derive(Clone, Debug, Default, serde::Serialize, serde::Deserialize)]
+/// Buckets per turn of the calendar, per particle (rounded up to a power of two).
+const BUCKETS_PER_PARTICLE: usize = 1;
+/// Bucket width in units of the mean spacing of the events near the front of the queue:
+/// about this many events per bucket there.
+const EVENTS_PER_BUCKET: f64 = 2.0;
+
+#[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct EventQueue {
+    time: Vec<f64>,
+    /// Heap slot, or one of the marks above.
+    place: Vec<u32>,
+    next: Vec<u32>,
+    prev: Vec<u32>,
+    /// First particle of each bucket's list.
+    bucket_head: Vec<u32>,
+    overflow_head: u32,
+    /// (time, particle) of the current bucket's events, a binary min-heap.
     heap: Vec<(f64, u32)>,
-    slot: Vec<u32>,
+    inverse_width: f64,
+    /// Index (time / width, rounded down) of the current bucket.
+    current: u64,
+    /// Events in bucket lists (not counting the heap or the overflow).
+    in_buckets: usize,
+    in_overflow: usize,
+}
+
+impl Default for EventQueue {
+    fn default() -> Self {
+        Self::new(&[])
+    }
 }
 
 impl EventQueue {
-    /// A queue holding particles `0..times.len()` with the given event times.
+    /// A queue holding particles `0..times.len()` with the given event times; the bucket width
+    /// is set from their spread.
     pub fn new(times: &[f64]) -> Self {
-        let mut queue = Self {
-            heap: times
-                .iter()
-                .enumerate()
-                .map(|(i, &t)| (t, i as u32))
-                .collect(),
-            slot: (0..times.len() as u32).collect(),
+        let n = times.len();
+        let finite: Vec<f64> = times.iter().copied().filter(|t| t.is_finite()).collect();
+        let first = finite.iter().copied().fold(f64::INFINITY, f64::min);
+        let mean_ahead = finite.iter().map(|t| t - first).sum::<f64>() / finite.len().max(1) as f64;
+        // Exponential-like spreads put about n / mean_ahead events per unit time at the front.
+        let width = EVENTS_PER_BUCKET * mean_ahead / finite.len().max(1) as f64;
+        let inverse_width = if width > 0.0 && width.is_finite() {
+            1.0 / width
+        } else {
+            1.0
         };
-        for k in (0..queue.heap.len().div_ceil(ARITY)).rev() {
-            queue.sift_down(k);
+        let buckets = (n * BUCKETS_PER_PARTICLE).max(1).next_power_of_two();
+        let mut queue = Self {
+            time: vec![f64::INFINITY; n],
+            place: vec![NEVER; n],
+            next: vec![NIL; n],
+            prev: vec![NIL; n],
+            bucket_head: vec![NIL; buckets],
+            overflow_head: NIL,
+            heap: Vec::new(),
+            inverse_width,
+            current: if first.is_finite() {
+                (first * inverse_width) as u64
+            } else {
+                0
+            },
+            in_buckets: 0,
+            in_overflow: 0,
+        };
+        for (i, &t) in times.iter().enumerate() {
+            queue.time[i] = t;
+            queue.file(i);
         }
+        queue.fill_heap();
         queue
     }
 
     pub fn len(&self) -> usize {
-        self.heap.len()
+        self.time.len()
     }
 
     pub fn is_empty(&self) -> bool {
-        self.heap.is_empty()
+        self.time.is_empty()
     }
 
-    /// The earliest event: (time, particle).
+    /// The earliest event: (time, particle); infinite time if nothing will happen.
     #[inline]
     pub fn peek(&self) -> (f64, usize) {
-        let (t, i) = self.heap[0];
-        (t, i as usize)
+        match self.heap.first() {
+            Some(&(t, i)) => (t, i as usize),
+            None => (f64::INFINITY, 0),
+        }
     }
 
-    /// The particle most likely to have the event after the earliest: the earliest child of
-    /// the root (exactly the next one unless the current event files an earlier one).
+    /// The particle most likely to have the event after the earliest.
     #[inline]
     pub fn runner_up(&self) -> Option<usize> {
-        let end = self.heap.len().min(ARITY + 1);
-        let mut best: Option<(f64, u32)> = None;
-        for &(t, i) in self.heap.get(1..end)? {
-            if best.is_none_or(|(b, _)| t < b) {
-                best = Some((t, i));
+        match self.heap.get(1..3.min(self.heap.len())) {
+            Some([a, b]) => Some(if a.0 <= b.0 { a.1 } else { b.1 } as usize),
+            Some([a]) => Some(a.1 as usize),
+            _ => {
+                let head = self.bucket_head[self.bucket_of(self.current + 1)];
+                (head != NIL).then_some(head as usize)
             }
         }
-        best.map(|(_, i)| i as usize)
     }
 
     pub fn time_of(&self, particle: usize) -> f64 {
-        self.heap[self.slot[particle] as usize].0
+        self.time[particle]
     }
 
     /// Changes a particle's event time.
     #[inline]
     pub fn update(&mut self, particle: usize, time: f64) {
-        let k = self.slot[particle] as usize;
-        let old = self.heap[k].0;
-        self.heap[k].0 = time;
-        if time < old {
-            self.sift_up(k);
-        } else {
-            self.sift_down(k);
+        self.unfile(particle);
+        self.time[particle] = time;
+        self.file(particle);
+        if self.heap.is_empty() {
+            self.fill_heap();
         }
     }
 
-    fn sift_up(&mut self, mut k: usize) {
+    #[inline(always)]
+    fn index_of(&self, time: f64) -> u64 {
+        // Saturates for huge times: still monotonic, so still correct.
+        (time * self.inverse_width) as u64
+    }
+
+    #[inline(always)]
+    fn bucket_of(&self, index: u64) -> usize {
+        (index as usize) & (self.bucket_head.len() - 1)
+    }
+
+    /// Puts `i` where its time says (heap, bucket, overflow, or nowhere).
+    #[inline(always)]
+    fn file(&mut self, i: usize) {
+        let t = self.time[i];
+        if t == f64::INFINITY {
+            self.place[i] = NEVER;
+            return;
+        }
+        let index = self.index_of(t);
+        if index <= self.current {
+            self.heap_push(i, t);
+        } else if index - self.current < self.bucket_head.len() as u64 {
+            let b = self.bucket_of(index);
+            let head = self.bucket_head[b];
+            self.link(i, head);
+            self.bucket_head[b] = i as u32;
+            self.place[i] = IN_BUCKET;
+            self.in_buckets += 1;
+        } else {
+            let head = self.overflow_head;
+            self.link(i, head);
+            self.overflow_head = i as u32;
+            self.place[i] = IN_OVERFLOW;
+            self.in_overflow += 1;
+        }
+    }
+
+    #[inline(always)]
+    fn link(&mut self, i: usize, head: u32) {
+        self.next[i] = head;
+        self.prev[i] = NIL;
+        if head != NIL {
+            self.prev[head as usize] = i as u32;
+        }
+    }
+
+    /// Takes `i` out of wherever it is.
+    #[inline(always)]
+    fn unfile(&mut self, i: usize) {
+        match self.place[i] {
+            NEVER => {}
+            IN_BUCKET => {
+                let b = self.bucket_of(self.index_of(self.time[i]));
+                self.unlink(i, Head::Bucket(b));
+                self.in_buckets -= 1;
+            }
+            IN_OVERFLOW => {
+                self.unlink(i, Head::Overflow);
+                self.in_overflow -= 1;
+            }
+            slot => self.heap_remove(slot as usize),
+        }
+        self.place[i] = NEVER;
+    }
+
+    #[inline(always)]
+    fn unlink(&mut self, i: usize, head: Head) {
+        let (prev, next) = (self.prev[i], self.next[i]);
+        if next != NIL {
+            self.prev[next as usize] = prev;
+        }
+        if prev != NIL {
+            self.next[prev as usize] = next;
+        } else {
+            match head {
+                Head::Bucket(b) => self.bucket_head[b] = next,
+                Head::Overflow => self.overflow_head = next,
+            }
+        }
+    }
+
+    /// Turns the calendar until the heap holds the earliest events (or nothing is left).
+    fn fill_heap(&mut self) {
+        while self.heap.is_empty() {
+            if self.in_buckets == 0 {
+                if self.in_overflow == 0 {
+                    return;
+                }
+                // A gap longer than a turn: jump to the earliest overflow event.
+                let mut earliest = u64::MAX;
+                let mut k = self.overflow_head;
+                while k != NIL {
+                    earliest = earliest.min(self.index_of(self.time[k as usize]));
+                    k = self.next[k as usize];
+                }
+                self.current = earliest;
+                self.spill_overflow();
+                continue;
+            }
+            self.current += 1;
+            if self.bucket_of(self.current) == 0 {
+                self.spill_overflow();
+            }
+            let b = self.bucket_of(self.current);
+            let mut k = self.bucket_head[b];
+            self.bucket_head[b] = NIL;
+            while k != NIL {
+                let next = self.next[k as usize];
+                self.in_buckets -= 1;
+                self.heap_push(k as usize, self.time[k as usize]);
+                k = next;
+            }
+        }
+    }
+
+    /// Re-files the overflow events that now fall within one turn of the calendar.
+    fn spill_overflow(&mut self) {
+        let mut k = self.overflow_head;
+        while k != NIL {
+            let next = self.next[k as usize];
+            let i = k as usize;
+            let turn = self.bucket_head.len() as u64;
+            if self.index_of(self.time[i]) < self.current.saturating_add(turn) {
+                self.unlink(i, Head::Overflow);
+                self.in_overflow -= 1;
+                self.file(i);
+            }
+            k = next;
+        }
+    }
+
+    #[inline(always)]
+    fn heap_push(&mut self, i: usize, t: f64) {
+        self.heap.push((t, i as u32));
+        self.heap_sift_up(self.heap.len() - 1);
+    }
+
+    #[inline(always)]
+    fn heap_remove(&mut self, slot: usize) {
+        let last = self.heap.pop().expect("a heap particle is in the heap");
+        if slot < self.heap.len() {
+            let old = self.heap[slot].0;
+            self.heap[slot] = last;
+            self.place[last.1 as usize] = slot as u32;
+            if last.0 < old {
+                self.heap_sift_up(slot);
+            } else {
+                self.heap_sift_down(slot);
+            }
+        }
+    }
+
+    fn heap_sift_up(&mut self, mut k: usize) {
         let entry = self.heap[k];
         while k > 0 {
-            let parent = (k - 1) / ARITY;
+            let parent = (k - 1) / 2;
             if self.heap[parent].0 <= entry.0 {
                 break;
             }
             self.heap[k] = self.heap[parent];
-            self.slot[self.heap[k].1 as usize] = k as u32;
+            self.place[self.heap[k].1 as usize] = k as u32;
             k = parent;
         }
         self.heap[k] = entry;
-        self.slot[entry.1 as usize] = k as u32;
+        self.place[entry.1 as usize] = k as u32;
     }
 
-    fn sift_down(&mut self, mut k: usize) {
+    fn heap_sift_down(&mut self, mut k: usize) {
         let n = self.heap.len();
         let entry = self.heap[k];
         loop {
-            let first = ARITY * k + 1;
-            if first >= n {
+            let mut child = 2 * k + 1;
+            if child >= n {
                 break;
             }
-            let mut child = first;
-            for c in first + 1..(first + ARITY).min(n) {
-                if self.heap[c].0 < self.heap[child].0 {
-                    child = c;
-                }
+            if child + 1 < n && self.heap[child + 1].0 < self.heap[child].0 {
+                child += 1;
             }
             if self.heap[child].0 >= entry.0 {
                 break;
             }
             self.heap[k] = self.heap[child];
-            self.slot[self.heap[k].1 as usize] = k as u32;
+            self.place[self.heap[k].1 as usize] = k as u32;
             k = child;
         }
         self.heap[k] = entry;
-        self.slot[entry.1 as usize] = k as u32;
+        self.place[entry.1 as usize] = k as u32;
     }
 
-    /// Whether this is a valid heap over particles `0..n` (guards against damaged checkpoints).
+    /// Whether this is a valid queue over particles `0..n`: every particle filed exactly where
+    /// its time says, every list and count intact (guards against damaged checkpoints).
     pub fn is_consistent(&self, n: usize) -> bool {
-        self.heap.len() == n
-            && self.slot.len() == n
-            && self.heap.iter().enumerate().all(|(k, &(t, i))| {
-                (i as usize) < n
-                    && self.slot[i as usize] as usize == k
-                    && !t.is_nan()
-                    && (k == 0 || self.heap[(k - 1) / ARITY].0 <= t)
-            })
+        let lengths = [
+            self.time.len(),
+            self.place.len(),
+            self.next.len(),
+            self.prev.len(),
+        ];
+        if lengths != [n; 4]
+            || !self.bucket_head.len().is_power_of_two()
+            || !(self.inverse_width > 0.0 && self.inverse_width.is_finite())
+            || self.time.iter().any(|t| t.is_nan())
+        {
+            return false;
+        }
+        let mut seen = vec![false; n];
+        for (slot, &(t, i)) in self.heap.iter().enumerate() {
+            let i = i as usize;
+            if i >= n
+                || seen[i]
+                || self.place[i] as usize != slot
+                || self.time[i] != t
+                || self.index_of(t) > self.current
+                || (slot > 0 && self.heap[(slot - 1) / 2].0 > t)
+            {
+                return false;
+            }
+            seen[i] = true;
+        }
+        let mut walk = |head: u32, mark: u32, fits: &dyn Fn(u64) -> bool| -> Option<usize> {
+            let (mut k, mut prev, mut count) = (head, NIL, 0);
+            while k != NIL {
+                let i = k as usize;
+                if i >= n || seen[i] || self.place[i] != mark || self.prev[i] != prev {
+                    return None;
+                }
+                if !self.time[i].is_finite() || !fits(self.index_of(self.time[i])) {
+                    return None;
+                }
+                seen[i] = true;
+                count += 1;
+                prev = k;
+                k = self.next[i];
+            }
+            Some(count)
+        };
+        let turn = self.bucket_head.len() as u64;
+        let mut in_buckets = 0;
+        for (b, &head) in self.bucket_head.iter().enumerate() {
+            let fits = |index: u64| {
+                index > self.current && index - self.current < turn && self.bucket_of(index) == b
+            };
+            match walk(head, IN_BUCKET, &fits) {
+                Some(count) => in_buckets += count,
+                None => return false,
+            }
+        }
+        let beyond = |index: u64| index > self.current;
+        let Some(in_overflow) = walk(self.overflow_head, IN_OVERFLOW, &beyond) else {
+            return false;
+        };
+        in_buckets == self.in_buckets
+            && in_overflow == self.in_overflow
+            && (0..n).all(|i| seen[i] || (self.place[i] == NEVER && self.time[i] == f64::INFINITY))
+            && (!self.heap.is_empty() || (self.in_buckets == 0 && self.in_overflow == 0))
     }
 
     pub fn bytes(&self) -> usize {
-        self.heap.capacity() * std::mem::size_of::<(f64, u32)>() + self.slot.capacity() * 4
+        self.time.capacity() * 8
+            + (self.place.capacity() + self.next.capacity() + self.prev.capacity()) * 4
+            + self.bucket_head.capacity() * 4
+            + self.heap.capacity() * std::mem::size_of::<(f64, u32)>()
     }
+}
+
+#[derive(Clone, Copy)]
+enum Head {
+    Bucket(usize),
+    Overflow,
 }
 
 #[cfg(test)]
@@ -136,20 +409,54 @@ mod tests {
     use super::*;
     use rand::{RngExt, SeedableRng};
 
+    /// Drives the queue like the engine: pop the earliest, file new times at or after it.
     #[test]
-    fn pops_in_time_order_under_random_updates() {
+    fn pops_in_time_order_under_engine_like_updates() {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
         let mut times: Vec<f64> = (0..500).map(|_| rng.random::<f64>()).collect();
+        times[3] = f64::INFINITY;
         let mut queue = EventQueue::new(&times);
-        for _ in 0..5000 {
-            let i = rng.random_range(0..times.len());
-            times[i] = rng.random::<f64>();
-            queue.update(i, times[i]);
+        let mut now = 0.0;
+        for step in 0..20_000 {
             let (t, p) = queue.peek();
             let min = times.iter().cloned().fold(f64::INFINITY, f64::min);
             assert_eq!(t, min);
             assert_eq!(times[p], min);
-            assert_eq!(queue.time_of(i), times[i]);
+            assert!(t >= now);
+            now = t;
+            // The popped particle and a random other one get new times; some far ahead (the
+            // overflow), some never, some at the current instant.
+            for i in [p, rng.random_range(0..times.len())] {
+                times[i] = match rng.random_range(0..20) {
+                    0 => f64::INFINITY,
+                    1 => now + 1e3 * rng.random::<f64>(),
+                    2 => now,
+                    _ => now + rng.random::<f64>(),
+                };
+                queue.update(i, times[i]);
+                assert_eq!(queue.time_of(i), times[i]);
+            }
+            if step % 1000 == 0 {
+                assert!(queue.is_consistent(times.len()));
+            }
         }
+        assert!(queue.is_consistent(times.len()));
+    }
+
+    #[test]
+    fn an_empty_or_never_queue_reports_infinity() {
+        assert_eq!(EventQueue::default().peek().0, f64::INFINITY);
+        let queue = EventQueue::new(&[f64::INFINITY; 3]);
+        assert_eq!(queue.peek().0, f64::INFINITY);
+        assert!(queue.is_consistent(3));
+    }
+
+    #[test]
+    fn a_queue_survives_serialisation() {
+        let queue = EventQueue::new(&[0.5, 2.0, 1e9, f64::INFINITY]);
+        let bytes = postcard::to_allocvec(&queue).unwrap();
+        let back: EventQueue = postcard::from_bytes(&bytes).unwrap();
+        assert!(back.is_consistent(4));
+        assert_eq!(back.peek(), (0.5, 0));
     }
 }
