@@ -14,7 +14,7 @@ use super::{ClusterArgs, ModelArgs, usage};
 use crate::io::preset::Preset;
 use crate::io::{TimeseriesWriter, checkpoint, write_json_atomically};
 use crate::observe::sensitivity::{CLUSTERS_FILE, ClusterRow, ClustersWriter};
-use crate::observe::{self, ClusterDefinition, log_schedule};
+use crate::observe::{self, ClusterDefinition, Row, log_schedule};
 use crate::sim::{AnySimulation, Counters, Model, SimConfig, SimError};
 
 #[derive(Args, Clone, Debug)]
@@ -330,6 +330,32 @@ pub fn run_plan_with(plan: &RunPlan, out: &Path, options: RunOptions) -> anyhow:
 /// Continues the run in `dir` from its checkpoint; the time series comes out byte for byte as
 /// it would have without the interruption.
 pub fn resume(dir: &Path, options: RunOptions) -> anyhow::Result<Summary> {
+    let (plan, sim, progress) = load_checkpoint(dir)?;
+    let writer = TimeseriesWriter::resume(&dir.join("timeseries.csv"), progress.csv_bytes)
+        .map_err(|e| {
+            usage(format!(
+                "--resume {}: cannot continue timeseries.csv: {e}",
+                dir.display()
+            ))
+        })?;
+    let clusters = match plan.sim.model {
+        Model::Bam => None,
+        Model::Ggm => Some(
+            ClustersWriter::resume(&dir.join(CLUSTERS_FILE), progress.clusters_bytes).map_err(
+                |e| {
+                    usage(format!(
+                        "--resume {}: cannot continue {CLUSTERS_FILE}: {e}",
+                        dir.display()
+                    ))
+                },
+            )?,
+        ),
+    };
+    drive(&plan, dir, sim, progress, (writer, clusters), options)
+}
+
+/// The plan, state and progress in `dir`'s checkpoint, checked whole.
+fn load_checkpoint(dir: &Path) -> anyhow::Result<(RunPlan, AnySimulation, Progress)> {
     let path = dir.join(CHECKPOINT_FILE);
     if !path.exists() {
         return Err(usage(format!(
@@ -353,27 +379,107 @@ pub fn resume(dir: &Path, options: RunOptions) -> anyhow::Result<Summary> {
         clusters,
         snapshots,
     };
-    let writer = TimeseriesWriter::resume(&dir.join("timeseries.csv"), progress.csv_bytes)
-        .map_err(|e| {
-            usage(format!(
-                "--resume {}: cannot continue timeseries.csv: {e}",
-                dir.display()
-            ))
-        })?;
-    let clusters = match plan.sim.model {
-        Model::Bam => None,
-        Model::Ggm => Some(
-            ClustersWriter::resume(&dir.join(CLUSTERS_FILE), progress.clusters_bytes).map_err(
-                |e| {
-                    usage(format!(
-                        "--resume {}: cannot continue {CLUSTERS_FILE}: {e}",
-                        dir.display()
-                    ))
-                },
-            )?,
-        ),
+    Ok((plan, sim, progress))
+}
+
+/// The plan and the engine state of the checkpoint in `dir` (for inspecting a run, e.g. in
+/// tests: its particles at the checkpoint's time).
+pub fn read_checkpoint(dir: &Path) -> anyhow::Result<(RunPlan, AnySimulation)> {
+    load_checkpoint(dir).map(|(plan, sim, _)| (plan, sim))
+}
+
+/// A system run elsewhere (the explorer), as `clump run --resume` should continue it: sampled
+/// on the log-spaced schedule of `t_first` and `samples_per_decade` up to now, to go on to
+/// `t_end`.
+pub struct Handover<'a> {
+    pub sim: &'a AnySimulation,
+    pub config: &'a SimConfig,
+    pub clusters: &'a ClusterDefinition,
+    pub t_first: f64,
+    pub samples_per_decade: u32,
+    pub t_end: f64,
+    /// The rows taken at the schedule's times up to the present, from t = 0 on.
+    pub rows: &'a [Row],
+    /// The granular gas's rows of clusters.csv at the same times (empty for aggregation).
+    pub cluster_rows: &'a [ClusterRow],
+    /// The energy at t = 0, which the rows' energy ratio is normalised by.
+    pub initial_energy: f64,
+    pub wall_seconds: f64,
+}
+
+/// Writes `dir` (created if missing, refused if it holds files) as a stopped `clump run` would
+/// have left it: timeseries.csv with the rows so far, clusters.csv for the granular gas, and
+/// checkpoint.bin whose progress points at the first stop after the present time, so that
+/// `clump run --resume dir` continues the system to `t_end`.
+pub fn write_resumable(dir: &Path, handover: &Handover) -> anyhow::Result<()> {
+    let h = handover;
+    let t = h.sim.time();
+    if !(h.t_end > t && h.t_end.is_finite()) {
+        anyhow::bail!(
+            "the run's end t = {} must lie after the present t = {t}",
+            h.t_end
+        );
+    }
+    let schedule = log_schedule(h.t_first, h.t_end, h.samples_per_decade);
+    let next_stop = schedule.partition_point(|&s| s <= t);
+    let on_schedule =
+        h.rows.len() == next_stop && h.rows.iter().zip(&schedule).all(|(row, &s)| row.t == s);
+    if !on_schedule {
+        anyhow::bail!(
+            "the {} samples so far are not those of the schedule up to t = {t} ({next_stop} times)",
+            h.rows.len()
+        );
+    }
+    let ggm = h.config.model == Model::Ggm;
+    if ggm
+        && (h.cluster_rows.len() != h.rows.len()
+            || h.cluster_rows.iter().zip(h.rows).any(|(c, r)| c.t != r.t))
+    {
+        anyhow::bail!("the cluster samples do not match the time series' samples");
+    }
+    if std::fs::read_dir(dir).is_ok_and(|mut entries| entries.next().is_some()) {
+        anyhow::bail!(
+            "{} already holds files; choose an empty folder",
+            dir.display()
+        );
+    }
+    std::fs::create_dir_all(dir)
+        .map_err(|e| anyhow::anyhow!("{} cannot be created: {e}", dir.display()))?;
+    let cannot =
+        |path: &Path, e: std::io::Error| anyhow::anyhow!("cannot write {}: {e}", path.display());
+    let csv_path = dir.join("timeseries.csv");
+    let mut writer = TimeseriesWriter::create(&csv_path).map_err(|e| cannot(&csv_path, e))?;
+    for row in h.rows {
+        writer.write(row).map_err(|e| cannot(&csv_path, e))?;
+    }
+    let csv_bytes = writer.bytes().map_err(|e| cannot(&csv_path, e))?;
+    let clusters_bytes = if ggm {
+        let path = dir.join(CLUSTERS_FILE);
+        let mut writer = ClustersWriter::create(&path).map_err(|e| cannot(&path, e))?;
+        for row in h.cluster_rows {
+            writer.write(row).map_err(|e| cannot(&path, e))?;
+        }
+        writer.bytes().map_err(|e| cannot(&path, e))?
+    } else {
+        0
     };
-    drive(&plan, dir, sim, progress, (writer, clusters), options)
+    let plan = RunPlan {
+        sim: h.config.clone(),
+        t_end: h.t_end,
+        t_first: h.t_first,
+        samples_per_decade: h.samples_per_decade,
+        clusters: *h.clusters,
+        snapshots: Vec::new(),
+    };
+    let progress = Progress {
+        next_stop,
+        initial_energy: Some(h.initial_energy),
+        csv_bytes,
+        clusters_bytes,
+        wall_seconds: h.wall_seconds,
+    };
+    // Last, and atomically: a folder without its checkpoint is never taken for a resumable one.
+    save_checkpoint(&plan, dir, h.sim, progress)
 }
 
 fn save_checkpoint(
