@@ -7,7 +7,7 @@ use std::time::{Duration, Instant};
 
 use clump::explorer::channel::triple_buffer;
 use clump::explorer::worker::{
-    Command as SimCommand, Frame, Report, RunState, Worker, WorkerOptions,
+    Command as SimCommand, Frame, Report, RunState, SPACETIME_DT0, Worker, WorkerOptions,
 };
 use clump::render::Palette;
 use clump::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
@@ -156,6 +156,356 @@ fn shutdown_is_prompt_while_the_simulation_runs_flat_out() {
         start.elapsed() < Duration::from_secs(2),
         "shutdown took {:?}",
         start.elapsed()
+    );
+}
+
+// ---- exports ----
+
+fn system(model: Model, dim: usize, phi: f64, n: usize, seed: u64) -> SimConfig {
+    SimConfig::new(
+        model,
+        dim,
+        phi,
+        SystemSize::Particles(n),
+        0.9,
+        CollapseGuard::default(),
+        seed,
+        VelocityDistribution::Gaussian,
+    )
+    .unwrap()
+}
+
+/// Σ m v per axis, Σ m |v|, and Σ m of a system's particles.
+fn momentum(sim: &clump::sim::AnySimulation) -> ([f64; 3], f64, f64) {
+    let s = sim.snapshot();
+    let (mut p, mut scale, mut mass) = ([0.0; 3], 0.0, 0.0);
+    for (v, &m) in s.velocities.iter().zip(&s.masses) {
+        let m = m as f64;
+        for k in 0..3 {
+            p[k] += m * v[k] as f64;
+        }
+        scale += m * v.iter().map(|&x| (x as f64).powi(2)).sum::<f64>().sqrt();
+        mass += m;
+    }
+    (p, scale, mass)
+}
+
+/// Waits for the answer to a checkpoint export; other reports are passed over.
+fn wait_exported(worker: &Worker) -> PathBuf {
+    let start = Instant::now();
+    while start.elapsed() < Duration::from_secs(60) {
+        if let Some(Report::Exported { result, .. }) = worker.wait_report(Duration::from_secs(1)) {
+            return result.expect("the checkpoint is written");
+        }
+    }
+    panic!("no export report within a minute");
+}
+
+/// Exports `config` from a worker (paused at t = 1, or while running once past t = 0.5), then
+/// continues the folder with the real `clump run --resume`.
+fn export_and_resume(name: &str, config: SimConfig, paused: bool) {
+    let mut worker = Worker::spawn(config.clone(), WorkerOptions::default()).unwrap();
+    if paused {
+        worker.send(SimCommand::PauseAt(Some(1.0)));
+        wait_frame(&mut worker, Duration::from_secs(60), |f| {
+            f.state == RunState::Paused
+        });
+    } else {
+        wait_frame(&mut worker, Duration::from_secs(60), |f| {
+            f.snapshot.time > 0.5
+        });
+    }
+    let folder = scratch(&format!("export-{name}"));
+    worker.send(SimCommand::ExportCheckpoint {
+        folder: folder.clone(),
+        prefix: "clump-test".into(),
+    });
+    let dir = wait_exported(&worker);
+    if !paused {
+        // The simulation ran on after the export.
+        let after = wait_frame(&mut worker, Duration::from_secs(60), |_| true);
+        assert_eq!(after.state, RunState::Running);
+    }
+    assert!(worker.shutdown());
+    assert_eq!(dir.parent(), Some(folder.as_path()));
+    let (plan, exported) = clump::cli::run::read_checkpoint(&dir).unwrap();
+    let t_export = exported.time();
+    assert!(
+        dir.file_name()
+            .unwrap()
+            .to_string_lossy()
+            .starts_with(&format!("clump-test-t{t_export:.4}")),
+        "{}",
+        dir.display()
+    );
+    if paused {
+        assert_eq!(t_export, 1.0);
+        assert_eq!(plan.t_end, 10.0, "ten times the present time");
+    } else {
+        assert!(t_export > 0.5);
+        assert_eq!(plan.t_end, 10.0 * t_export);
+    }
+    assert_eq!(plan.sim, config);
+    let schedule = clump::observe::log_schedule(plan.t_first, plan.t_end, plan.samples_per_decade);
+    let csv = dir.join("timeseries.csv");
+    let before_bytes = std::fs::read(&csv).unwrap();
+    let before = clump::io::read_timeseries(&csv).unwrap();
+    let times: Vec<f64> = before.iter().map(|r| r.t).collect();
+    assert_eq!(times, schedule[..times.len()], "the explorer's rows so far");
+    assert!(times.last().is_some_and(|&t| t <= t_export) && schedule[times.len()] > t_export);
+    let (p0, scale, mass0) = momentum(&exported);
+
+    let out = clump()
+        .args(["run", "--quiet", "--checkpoint-every", "0", "--resume"])
+        .arg(&dir)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "clump run --resume failed: {}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let after_bytes = std::fs::read(&csv).unwrap();
+    assert!(
+        after_bytes.starts_with(&before_bytes) && after_bytes.len() > before_bytes.len(),
+        "the time series goes on after the exported rows"
+    );
+    let rows = clump::io::read_timeseries(&csv).unwrap();
+    let all: Vec<f64> = rows.iter().map(|r| r.t).collect();
+    assert_eq!(
+        all, schedule,
+        "the whole schedule, once each, in order, up to t_end"
+    );
+    assert_eq!(rows[..before.len()], before[..]);
+    // The run's last checkpoint stands at t_end.
+    let (_, last) = clump::cli::run::read_checkpoint(&dir).unwrap();
+    assert_eq!(last.time(), plan.t_end);
+    let (p1, _, mass1) = momentum(&last);
+    for k in 0..3 {
+        assert!(
+            (p1[k] - p0[k]).abs() <= 1e-4 * scale,
+            "momentum {k}: {} then {} (scale {scale})",
+            p0[k],
+            p1[k]
+        );
+    }
+    assert!(
+        (mass1 - mass0).abs() <= 1e-6 * mass0,
+        "mass {mass0} then {mass1}"
+    );
+    for pair in rows.windows(2) {
+        assert!(
+            pair[1].kinetic_energy <= pair[0].kinetic_energy * (1.0 + 1e-12),
+            "the energy rose from {} at t = {} to {} at t = {}",
+            pair[0].kinetic_energy,
+            pair[0].t,
+            pair[1].kinetic_energy,
+            pair[1].t
+        );
+        assert!(pair[1].collisions >= pair[0].collisions);
+    }
+    assert_eq!(rows[0].energy_ratio, 1.0, "E0 is the explorer's");
+    match config.model {
+        Model::Bam => {
+            let total = |r: &clump::observe::Row| r.mean_mass * r.n_particles as f64;
+            for r in &rows {
+                assert!(
+                    (total(r) - total(&rows[0])).abs() <= 1e-9 * total(&rows[0]),
+                    "total mass {} at t = {}",
+                    total(r),
+                    r.t
+                );
+            }
+        }
+        Model::Ggm => {
+            let clusters: Vec<f64> = csv::Reader::from_path(dir.join("clusters.csv"))
+                .unwrap()
+                .records()
+                .map(|r| r.unwrap()[0].parse().unwrap())
+                .collect();
+            assert_eq!(clusters, all, "clusters.csv has a row at every sample");
+        }
+    }
+}
+
+#[test]
+fn a_paused_granular_gas_exported_as_a_checkpoint_continues_under_clump_run() {
+    export_and_resume("ggm", system(Model::Ggm, 2, 0.2, 2000, 7), true);
+}
+
+#[test]
+fn a_running_aggregation_exported_as_a_checkpoint_continues_under_clump_run() {
+    export_and_resume("bam", system(Model::Bam, 2, 0.1, 3000, 8), false);
+}
+
+#[test]
+fn a_checkpoint_export_never_overwrites_a_folder() {
+    let options = WorkerOptions {
+        start_running: false,
+        ..WorkerOptions::default()
+    };
+    let worker = Worker::spawn(gas(300, 1), options).unwrap();
+    let folder = scratch("export-twice");
+    let export = || {
+        worker.send(SimCommand::ExportCheckpoint {
+            folder: folder.clone(),
+            prefix: "x".into(),
+        });
+        loop {
+            match worker.wait_report(Duration::from_secs(30)) {
+                Some(Report::Exported { result, .. }) => return result,
+                Some(_) => {}
+                None => panic!("no export report"),
+            }
+        }
+    };
+    let dir = export().unwrap();
+    assert_eq!(dir, folder.join("x-t0.0000-checkpoint"));
+    let again = export().unwrap_err();
+    assert!(again.contains("already holds files"), "{again}");
+    assert!(worker.shutdown());
+}
+
+#[test]
+fn the_time_series_export_has_the_columns_of_clump_run() {
+    let mut worker = Worker::spawn(gas(500, 9), WorkerOptions::default()).unwrap();
+    worker.send(SimCommand::PauseAt(Some(0.1)));
+    wait_frame(&mut worker, Duration::from_secs(30), |f| {
+        f.state == RunState::Paused
+    });
+    let mut history = clump::explorer::series::History::default();
+    for report in worker.reports() {
+        if let Report::Sample { row, scheduled, .. } = report {
+            history.push(row, scheduled);
+        }
+    }
+    assert!(worker.shutdown());
+    let path = scratch("csv").join("series.csv");
+    history.write_csv(&path).unwrap();
+    let text = std::fs::read_to_string(&path).unwrap();
+    assert_eq!(
+        text.lines().next(),
+        Some(clump::observe::TIMESERIES_HEADER),
+        "the header of timeseries.csv"
+    );
+    let rows = clump::io::read_timeseries(&path).unwrap();
+    assert_eq!(rows, history.scheduled());
+    let times: Vec<f64> = rows.iter().map(|r| r.t).collect();
+    assert_eq!(times, clump::observe::log_schedule(0.01, 0.1, 30));
+}
+
+#[test]
+fn space_time_rows_are_evenly_spaced_in_simulated_time() {
+    let config = system(Model::Ggm, 1, 0.3, 2000, 3);
+    let mut worker = Worker::spawn(config, WorkerOptions::default()).unwrap();
+    worker.send(SimCommand::PauseAt(Some(20.0)));
+    wait_frame(&mut worker, Duration::from_secs(60), |f| {
+        f.state == RunState::Paused
+    });
+    let rows: Vec<(u64, f64, f64)> = worker
+        .reports()
+        .filter_map(|r| match r {
+            Report::SpacetimeRow {
+                index,
+                dt,
+                snapshot,
+                ..
+            } => Some((index, dt, snapshot.time)),
+            _ => None,
+        })
+        .collect();
+    assert!(worker.shutdown());
+    assert!(rows.len() > 10, "{} rows", rows.len());
+    assert_eq!(rows[0], (0, SPACETIME_DT0, 0.0));
+    for &(index, dt, t) in &rows {
+        assert_eq!(t, index as f64 * dt, "a row lies exactly on its spacing");
+        let doublings = (dt / SPACETIME_DT0).log2();
+        assert_eq!(doublings, doublings.round(), "dt = {dt}");
+    }
+    for pair in rows.windows(2) {
+        let ((_, dt0, t0), (_, dt1, t1)) = (pair[0], pair[1]);
+        if dt1 == dt0 {
+            assert_eq!(t1 - t0, dt0, "consecutive rows one dt apart");
+        } else {
+            assert_eq!(dt1, 2.0 * dt0, "the spacing only ever doubles");
+            assert_eq!(
+                t1,
+                ((t0 / dt1).floor() + 1.0) * dt1,
+                "the next row of the new spacing"
+            );
+        }
+    }
+    assert!(
+        rows.last().unwrap().1 > SPACETIME_DT0,
+        "flat out, the spacing grows to keep the rows to the frame rate"
+    );
+    // Rows stop with the run: the last one is at or before the pause.
+    assert!(rows.last().unwrap().2 <= 20.0);
+}
+
+#[test]
+fn picking_reports_the_particle_under_the_cursor() {
+    use clump::explorer::scene::SceneCamera;
+    use clump::snapshot::Snapshot;
+    let snapshot = |dim, positions: Vec<[f32; 3]>| Snapshot {
+        time: 2.5,
+        dim,
+        box_len: 100.0,
+        velocities: (0..positions.len())
+            .map(|i| [i as f32 + 0.5, -(i as f32), 2.0 * i as f32])
+            .collect(),
+        diameters: (0..positions.len()).map(|i| 4.0 + i as f32).collect(),
+        masses: (0..positions.len()).map(|i| 1.0 + 3.0 * i as f32).collect(),
+        positions,
+    };
+    // 2D: the whole box in a 200 x 200 viewport, 2 pixels per unit, y up.
+    let s = snapshot(
+        2,
+        vec![[50.0, 50.0, 0.0], [20.0, 80.0, 0.0], [80.0, 20.0, 0.0]],
+    );
+    let cam = SceneCamera::whole_box(2, 100.0);
+    let picked = cam.pick_particle(&s, [40.0, 40.0], [200.0, 200.0]).unwrap();
+    assert_eq!(picked.index, 1);
+    assert_eq!(
+        (picked.mass, picked.diameter, picked.velocity),
+        (4.0, 5.0, [1.5, -1.0, 2.0])
+    );
+    assert_eq!((picked.time, picked.position), (2.5, [20.0, 80.0, 0.0]));
+    assert_eq!(
+        cam.pick_particle(&s, [160.0, 160.0], [200.0, 200.0])
+            .unwrap()
+            .index,
+        2
+    );
+    assert!(
+        cam.pick_particle(&s, [100.0, 20.0], [200.0, 200.0])
+            .is_none()
+    );
+    // 3D: the orbit camera looks at the box centre, so the middle pixel hits the sphere there
+    // (of two spheres about one centre, the larger, whose surface is in front).
+    let s = snapshot(
+        3,
+        vec![[10.0, 10.0, 90.0], [50.0, 50.0, 50.0], [50.0, 50.0, 50.0]],
+    );
+    let cam = SceneCamera::whole_box(3, 100.0);
+    let picked = cam
+        .pick_particle(&s, [150.0, 100.0], [300.0, 200.0])
+        .unwrap();
+    assert_eq!(picked.index, 2, "the larger sphere's surface is nearer");
+    let i = picked.index as f32;
+    assert_eq!(
+        (picked.mass, picked.diameter, picked.velocity),
+        (1.0 + 3.0 * i, 4.0 + i, [i + 0.5, -i, 2.0 * i])
+    );
+    assert!(cam.pick_particle(&s, [2.0, 2.0], [300.0, 200.0]).is_none());
+    // 1D: rods along x, the whole box across 400 pixels.
+    let s = snapshot(1, vec![[25.0, 0.0, 0.0], [75.0, 0.0, 0.0]]);
+    let cam = SceneCamera::whole_box(1, 100.0);
+    let picked = cam.pick_particle(&s, [300.0, 10.0], [400.0, 48.0]).unwrap();
+    assert_eq!((picked.index, picked.mass, picked.diameter), (1, 4.0, 5.0));
+    assert!(
+        cam.pick_particle(&s, [200.0, 10.0], [400.0, 48.0])
+            .is_none()
     );
 }
 

@@ -20,13 +20,12 @@ use winit::event::WindowEvent;
 use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::window::{Window, WindowId};
 
-use super::capture::{finish_readback, offscreen_texture, record_readback};
+use super::capture::{
+    EXPORT_FORMAT, export_png, finish_readback, offscreen_texture, record_readback,
+};
 use super::ui::{Action, Panels, SceneImage};
 use super::worker::Worker;
 use crate::render::{ColorScale, RenderError, Renderer};
-
-/// The format of exported pictures: sRGB, as headless images are.
-const EXPORT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 
 /// Frame rate cap of the interactive window: more would only take CPU from the simulation.
 const FRAME_INTERVAL: Duration = Duration::from_millis(16);
@@ -627,12 +626,6 @@ impl Gfx {
         let Some(frame) = panels.frame() else {
             return Err("nothing to export yet".into());
         };
-        let max = self.device.limits().max_texture_dimension_2d;
-        if width == 0 || height == 0 || width > max || height > max {
-            return Err(format!(
-                "an image of {width}x{height} is not possible here; each side must be 1 to {max}"
-            ));
-        }
         let renderer = match &mut self.export_renderer {
             Some(r) => r,
             None => self.export_renderer.insert(
@@ -640,24 +633,14 @@ impl Gfx {
                     .map_err(|e| e.to_string())?,
             ),
         };
-        renderer
-            .prepare(&frame.snapshot, &panels.export_view())
-            .map_err(|e| e.to_string())?;
-        let texture = offscreen_texture(&self.device, EXPORT_FORMAT, width, height, "clump export");
-        let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
-        let mut encoder = self
-            .device
-            .create_command_encoder(&wgpu::CommandEncoderDescriptor {
-                label: Some("clump export"),
-            });
-        renderer
-            .render(&mut encoder, &view)
-            .map_err(|e| e.to_string())?;
-        let buffer = record_readback(&self.device, &mut encoder, &texture);
-        self.queue.submit([encoder.finish()]);
-        let image = finish_readback(&self.device, &buffer, &texture)?;
-        image
-            .save(path)
-            .map_err(|e| format!("cannot write {}: {e}", path.display()))
+        export_png(
+            &self.device,
+            &self.queue,
+            renderer,
+            &frame.snapshot,
+            &panels.export_view(),
+            path,
+            [width, height],
+        )
     }
 }

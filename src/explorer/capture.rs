@@ -2,7 +2,51 @@
 //! the window's device (the renderer's headless module keeps its readback private and owns a
 //! device of its own).
 
+use std::path::Path;
+
 use image::RgbaImage;
+
+use crate::render::{Renderer, View};
+use crate::snapshot::Snapshot;
+
+/// The format of exported pictures: sRGB, as headless images are.
+pub const EXPORT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
+
+/// Draws `snapshot` as `view` says at `size` pixels with `renderer` (made for
+/// [`EXPORT_FORMAT`] on `device`) and writes it to `path` as PNG: the explorer's PNG export.
+pub fn export_png(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    renderer: &mut Renderer,
+    snapshot: &Snapshot,
+    view: &View,
+    path: &Path,
+    [width, height]: [u32; 2],
+) -> Result<(), String> {
+    let max = device.limits().max_texture_dimension_2d;
+    if width == 0 || height == 0 || width > max || height > max {
+        return Err(format!(
+            "an image of {width}x{height} is not possible here; each side must be 1 to {max}"
+        ));
+    }
+    renderer
+        .prepare(snapshot, view)
+        .map_err(|e| e.to_string())?;
+    let texture = offscreen_texture(device, EXPORT_FORMAT, width, height, "clump export");
+    let target = texture.create_view(&wgpu::TextureViewDescriptor::default());
+    let mut encoder = device.create_command_encoder(&wgpu::CommandEncoderDescriptor {
+        label: Some("clump export"),
+    });
+    renderer
+        .render(&mut encoder, &target)
+        .map_err(|e| e.to_string())?;
+    let buffer = record_readback(device, &mut encoder, &texture);
+    queue.submit([encoder.finish()]);
+    let image = finish_readback(device, &buffer, &texture)?;
+    image
+        .save(path)
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
 
 /// A texture that can be drawn into, copied into and copied out.
 pub fn offscreen_texture(
@@ -108,4 +152,59 @@ pub fn finish_readback(
     }
     RgbaImage::from_raw(width, height, pixels)
         .ok_or_else(|| "the readback had the wrong size".into())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_png_export_writes_a_picture_of_the_size_asked() {
+        let gpu = crate::render::Gpu::headless().expect("a (software) graphics adapter");
+        let mut renderer = Renderer::new(&gpu.device, &gpu.queue, EXPORT_FORMAT).unwrap();
+        // Four large discs in a box of 10.
+        let snapshot = Snapshot {
+            time: 1.0,
+            dim: 2,
+            box_len: 10.0,
+            positions: vec![
+                [2.5, 2.5, 0.0],
+                [7.5, 2.5, 0.0],
+                [2.5, 7.5, 0.0],
+                [7.5, 7.5, 0.0],
+            ],
+            velocities: vec![[1.0, 0.0, 0.0]; 4],
+            diameters: vec![3.0; 4],
+            masses: vec![1.0, 2.0, 3.0, 4.0],
+        };
+        let dir = std::env::temp_dir().join(format!("clump-export-png-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("scene.png");
+        let view = View::default();
+        let export = |renderer: &mut Renderer, path: &Path, size| {
+            export_png(
+                &gpu.device,
+                &gpu.queue,
+                renderer,
+                &snapshot,
+                &view,
+                path,
+                size,
+            )
+        };
+        export(&mut renderer, &path, [320, 200]).unwrap();
+        let image = image::open(&path).expect("a PNG").to_rgba8();
+        assert_eq!(image.dimensions(), (320, 200));
+        let background = view.background;
+        let lit = image
+            .pixels()
+            .filter(|p| (0..3).any(|k| p.0[k].abs_diff(background[k]) > 30))
+            .count();
+        // The discs cover 4 · π 1.5² / 100 of the box, which is 200 pixels high.
+        assert!(lit > 200 * 200 / 4, "{lit} pixels drawn");
+        let err = export(&mut renderer, &path, [0, 10]).unwrap_err();
+        assert!(err.contains("0x10"), "{err}");
+        let err = export(&mut renderer, &dir.join("missing/scene.png"), [64, 64]).unwrap_err();
+        assert!(err.starts_with("cannot write"), "{err}");
+    }
 }

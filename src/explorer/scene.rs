@@ -20,6 +20,17 @@ pub struct SceneCamera {
     pub camera3d: Camera3d,
 }
 
+/// A particle as it was when picked: what the panel reports of it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Picked {
+    pub index: usize,
+    pub time: f64,
+    pub position: [f32; 3],
+    pub mass: f32,
+    pub diameter: f32,
+    pub velocity: [f32; 3],
+}
+
 /// Smallest and largest visible width, as fractions of the box side.
 const ZOOM_LIMITS: (f32, f32) = (1e-3, 20.0);
 
@@ -94,6 +105,24 @@ impl SceneCamera {
         for k in 0..axes {
             self.camera2d.center[k] += before[k] - after[k];
         }
+    }
+
+    /// The particle drawn under pixel `p` (origin top left) of a viewport of `size` pixels
+    /// showing `snapshot`, with its mass, diameter, position and velocity.
+    pub fn pick_particle(
+        &self,
+        snapshot: &Snapshot,
+        p: [f32; 2],
+        size: [f32; 2],
+    ) -> Option<Picked> {
+        self.pick(snapshot, p, size).map(|i| Picked {
+            index: i,
+            time: snapshot.time,
+            position: snapshot.positions[i],
+            mass: snapshot.masses[i],
+            diameter: snapshot.diameters[i],
+            velocity: snapshot.velocities[i],
+        })
     }
 
     /// The particle drawn under pixel `p`, if any.

@@ -14,7 +14,7 @@ use egui_plot::{
     PlotPoints,
 };
 
-use super::scene::SceneCamera;
+use super::scene::{Picked, SceneCamera};
 use super::series::{
     self, History, VelocityHistogram, cpy_exponent, guide_line, local_slopes, log_log,
     maxwell_boltzmann, velocity_histogram,
@@ -151,20 +151,15 @@ impl Form {
 
 type Validated = Result<SimConfig, (String, Option<Field>)>;
 
-/// The particle last clicked, as it was then.
-#[derive(Clone, Debug, PartialEq)]
-struct Picked {
-    time: f64,
-    position: [f32; 3],
-    mass: f32,
-    diameter: f32,
-    velocity: [f32; 3],
-}
-
-/// A 1D space-time diagram: one row of pixels per frame received, newest at the bottom.
+/// A 1D space-time diagram: one row of pixels per [`Report::SpacetimeRow`], newest at the
+/// bottom. The rows are evenly spaced in simulated time, `dt` apart, so that the time axis is
+/// linear: when the worker doubles its spacing the rows off the new spacing are dropped, and a
+/// row that does not follow the last by `dt` (a finer spacing, a gap) starts the diagram afresh.
 struct Spacetime {
     width: u32,
     rows: std::collections::VecDeque<(f64, Vec<u8>)>,
+    /// Simulated time between consecutive rows.
+    dt: f64,
     /// The view the rows were drawn with; a change starts the diagram afresh.
     view: Option<View>,
     texture: Option<egui::TextureHandle>,
@@ -263,6 +258,7 @@ impl Panels {
             spacetime: Spacetime {
                 width: 0,
                 rows: Default::default(),
+                dt: 0.0,
                 view: None,
                 texture: None,
                 dirty: false,
@@ -310,6 +306,17 @@ impl Panels {
                 row,
                 scheduled,
             } if run == self.run => self.history.push(row, scheduled),
+            Report::SpacetimeRow {
+                run,
+                index,
+                dt,
+                snapshot,
+            } if run == self.run && !self.awaiting_start => {
+                self.add_spacetime_row(index as f64 * dt, dt, &snapshot)
+            }
+            Report::Exported { result, .. } => {
+                self.report_export(result.map_err(|e| format!("checkpoint not written: {e}")))
+            }
             // A run whose set-up failed has no start report: its stop replaces the old run.
             Report::Stopped { run, reason } if run >= self.run => {
                 if run > self.run {
@@ -334,9 +341,6 @@ impl Panels {
             self.running = false;
         }
         self.histogram = velocity_histogram(&frame.snapshot, 40);
-        if frame.snapshot.dim == 1 {
-            self.add_spacetime_row(&frame);
-        }
         self.frame = Some(frame);
     }
 
@@ -373,28 +377,33 @@ impl Panels {
         (w >= 8 && h >= 8).then_some([w, h])
     }
 
-    fn add_spacetime_row(&mut self, frame: &Frame) {
+    /// Adds the row of `snapshot`, taken at time `t` on a spacing of `dt`.
+    fn add_spacetime_row(&mut self, t: f64, dt: f64, snapshot: &crate::snapshot::Snapshot) {
         let Some(rect) = self.scene_rect else { return };
         let width = (rect.width().round() as u32).max(8);
         let view = View {
             colorbar: false,
             ..self.view()
         };
-        if self.spacetime.width != width || self.spacetime.view.as_ref() != Some(&view) {
-            self.spacetime.rows.clear();
-            self.spacetime.width = width;
-            self.spacetime.view = Some(view.clone());
+        let st = &mut self.spacetime;
+        if st.width != width || st.view.as_ref() != Some(&view) {
+            st.rows.clear();
+            st.width = width;
+            st.view = Some(view.clone());
         }
+        if dt > st.dt {
+            // A coarser spacing (dt is doubled): keep the rows on it. Row times are dyadic
+            // multiples of dt, so the test is exact.
+            st.rows.retain(|(time, _)| (time / dt).fract() == 0.0);
+        }
+        if st.rows.back().is_some_and(|(last, _)| t - last != dt) {
+            st.rows.clear();
+        }
+        st.dt = dt;
         // One snapshot makes one row; the diagram is the rows stacked.
-        match crate::render::spacetime::spacetime(
-            std::slice::from_ref(&frame.snapshot),
-            &view,
-            width,
-        ) {
+        match crate::render::spacetime::spacetime(std::slice::from_ref(snapshot), &view, width) {
             Ok(image) => {
-                self.spacetime
-                    .rows
-                    .push_back((frame.snapshot.time, image.into_raw()));
+                self.spacetime.rows.push_back((t, image.into_raw()));
                 while self.spacetime.rows.len() > SPACETIME_ROWS {
                     self.spacetime.rows.pop_front();
                 }
@@ -402,6 +411,26 @@ impl Panels {
             }
             Err(e) => self.message = Some((e.to_string(), true)),
         }
+    }
+
+    /// Writes the time series so far into the export folder.
+    fn export_csv(&self) -> Result<PathBuf, String> {
+        let path =
+            PathBuf::from(&self.export_dir).join(format!("clump-{}-timeseries.csv", self.title));
+        self.history
+            .write_csv(&path)
+            .map(|()| path)
+            .map_err(|e| e.to_string())
+    }
+
+    /// Asks the worker to write a resumable folder into the export folder; the answer comes as
+    /// [`Report::Exported`]. The state is taken between two events on the simulation thread,
+    /// which names the folder by its time (the newest frame may be a little older).
+    fn export_checkpoint(&self) -> Action {
+        Action::Send(Command::ExportCheckpoint {
+            folder: PathBuf::from(&self.export_dir),
+            prefix: format!("clump-{}", self.title),
+        })
     }
 
     /// Tells the panels how an export went.
@@ -764,17 +793,20 @@ impl Panels {
                 )
                 .clicked()
             {
-                let path = PathBuf::from(&self.export_dir)
-                    .join(format!("clump-{}-timeseries.csv", self.title));
-                let result = self
-                    .history
-                    .write_csv(&path)
-                    .map(|()| path)
-                    .map_err(|e| e.to_string());
+                let result = self.export_csv();
                 self.report_export(result);
             }
-            ui.add_enabled(false, egui::Button::new("checkpoint"))
-                .on_disabled_hover_text("checkpoints come with the engine's checkpoint support");
+            if ui
+                .add_enabled(self.frame.is_some(), egui::Button::new("checkpoint"))
+                .on_hover_text(
+                    "a folder that `clump run --resume FOLDER` continues: this state, the \
+                     samples so far, on to the pause-at time if it lies ahead, else to ten \
+                     times the present time",
+                )
+                .clicked()
+            {
+                actions.push(self.export_checkpoint());
+            }
         });
         if let Some((message, error)) = &self.message {
             let color = if *error {
@@ -1027,16 +1059,7 @@ impl Panels {
         {
             let at = pos - strip.min;
             let snapshot = &frame.snapshot;
-            self.picked = self
-                .camera
-                .pick(snapshot, [at.x, at.y], size)
-                .map(|i| Picked {
-                    time: snapshot.time,
-                    position: snapshot.positions[i],
-                    mass: snapshot.masses[i],
-                    diameter: snapshot.diameters[i],
-                    velocity: snapshot.velocities[i],
-                });
+            self.picked = self.camera.pick_particle(snapshot, [at.x, at.y], size);
         }
     }
 
@@ -1081,25 +1104,34 @@ impl Panels {
         let target = Rect::from_min_size(area.min, Vec2::new(area.width(), height));
         let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
         painter.image(texture.id(), target, uv, Color32::WHITE);
-        let font = egui::FontId::monospace(11.0);
-        let ink = Color32::from_gray(220);
         if let (Some((t0, _)), Some((t1, _))) = (st.rows.front(), st.rows.back()) {
-            painter.text(
+            axis_label(
+                painter,
                 target.left_top() + Vec2::new(4.0, 2.0),
                 egui::Align2::LEFT_TOP,
-                format!("t = {t0:.4}"),
-                font.clone(),
-                ink,
+                format!("t = {}", format_time(*t0)),
             );
-            painter.text(
+            axis_label(
+                painter,
                 target.left_bottom() + Vec2::new(4.0, -2.0),
                 egui::Align2::LEFT_BOTTOM,
-                format!("t = {t1:.4} ↓ time"),
-                font,
-                ink,
+                format!(
+                    "t = {} ↓ time, linear: one row per Δt = {}",
+                    format_time(*t1),
+                    format_time(st.dt)
+                ),
             );
         }
     }
+}
+
+/// Text on a dark backing, legible over the space-time diagram.
+fn axis_label(painter: &egui::Painter, at: Pos2, align: egui::Align2, text: String) {
+    let galley =
+        painter.layout_no_wrap(text, egui::FontId::monospace(11.0), Color32::from_gray(230));
+    let rect = align.anchor_size(at, galley.size());
+    painter.rect_filled(rect.expand(2.0), 2.0, Color32::from_black_alpha(190));
+    painter.galley(rect.min, galley, Color32::from_gray(230));
 }
 
 fn text_field(ui: &mut egui::Ui, text: &mut String, bad: bool) {
@@ -1257,6 +1289,15 @@ fn colorbar(
     }
 }
 
+/// A time for the space-time diagram's axis: enough digits for rows 2^-10 apart.
+fn format_time(t: f64) -> String {
+    if t != 0.0 && !(1e-2..1e5).contains(&t.abs()) {
+        format!("{t:.4e}")
+    } else {
+        format!("{t:.4}")
+    }
+}
+
 fn format_tick(v: f64) -> String {
     let a = v.abs();
     if a != 0.0 && !(0.01..10_000.0).contains(&a) {
@@ -1403,6 +1444,134 @@ mod tests {
         assert!(p.frame().is_none());
         p.on_frame(frame(3));
         assert_eq!(p.frame().map(|f| f.run), Some(3));
+    }
+
+    /// A 1D system of two rods, at time `t`.
+    fn rods(t: f64, box_len: f64) -> crate::snapshot::Snapshot {
+        crate::snapshot::Snapshot {
+            time: t,
+            dim: 1,
+            box_len,
+            positions: vec![[1.0, 0.0, 0.0], [box_len as f32 / 2.0, 0.0, 0.0]],
+            velocities: vec![[1.0, 0.0, 0.0]; 2],
+            diameters: vec![1.0; 2],
+            masses: vec![1.0, 2.0],
+        }
+    }
+
+    fn spacetime_times(p: &Panels) -> Vec<f64> {
+        p.spacetime.rows.iter().map(|(t, _)| *t).collect()
+    }
+
+    #[test]
+    fn the_space_time_diagram_keeps_its_rows_evenly_spaced() {
+        let preset = Preset::load("ggm-1d").unwrap();
+        let config = preset.config().unwrap();
+        let mut p = Panels::new(&preset, config.clone(), true, Speed::FlatOut);
+        let ctx = egui::Context::default();
+        pass(&ctx, &mut p, vec![]);
+        p.on_report(Report::Started {
+            run: 0,
+            config: config.clone(),
+        });
+        let l = config.box_len;
+        let dt0 = super::super::worker::SPACETIME_DT0;
+        let row = |p: &mut Panels, index: u64, dt: f64| {
+            p.on_report(Report::SpacetimeRow {
+                run: 0,
+                index,
+                dt,
+                snapshot: rods(index as f64 * dt, l),
+            })
+        };
+        for k in 0..10 {
+            row(&mut p, k, dt0);
+        }
+        let even = |n: u64, step: f64| (0..n).map(|k| k as f64 * step).collect::<Vec<_>>();
+        assert_eq!(spacetime_times(&p), even(10, dt0));
+        // The worker doubled its spacing after the row at 9 dt0: the next is at 10 dt0, and
+        // the rows at odd multiples of dt0 go.
+        row(&mut p, 5, 2.0 * dt0);
+        row(&mut p, 6, 2.0 * dt0);
+        assert_eq!(spacetime_times(&p), even(7, 2.0 * dt0));
+        assert_eq!(p.spacetime.dt, 2.0 * dt0);
+        // A row that does not follow the last by dt starts the diagram afresh.
+        row(&mut p, 8, 2.0 * dt0);
+        assert_eq!(spacetime_times(&p), vec![16.0 * dt0]);
+        // Rows of a replaced run are not drawn.
+        p.on_report(Report::SpacetimeRow {
+            run: 7,
+            index: 9,
+            dt: 2.0 * dt0,
+            snapshot: rods(18.0 * dt0, l),
+        });
+        assert_eq!(spacetime_times(&p).len(), 1);
+        // A long run keeps the newest rows, still evenly spaced.
+        for k in 9..9 + 2 * SPACETIME_ROWS as u64 {
+            row(&mut p, k, 2.0 * dt0);
+        }
+        let times = spacetime_times(&p);
+        assert_eq!(times.len(), SPACETIME_ROWS);
+        assert!(times.windows(2).all(|w| w[1] - w[0] == 2.0 * dt0));
+        assert_eq!(
+            times.last(),
+            Some(&((8 + 2 * SPACETIME_ROWS) as f64 * 2.0 * dt0))
+        );
+    }
+
+    #[test]
+    fn the_exports_go_to_the_export_folder_and_report_back() {
+        let mut p = panels();
+        let dir = std::env::temp_dir().join(format!("clump-ui-export-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        p.export_dir = dir.to_string_lossy().into_owned();
+        let config = p.config.clone();
+        p.on_report(Report::Started { run: 0, config });
+        let row = |t: f64| crate::observe::Row {
+            t,
+            collisions: 0,
+            n_particles: 10,
+            kinetic_energy: 1.0,
+            energy_ratio: 1.0,
+            temperature: 1.0,
+            v_rms: 1.0,
+            mean_mass: 1.0,
+            virial: 0.0,
+        };
+        for (t, scheduled) in [(0.0, true), (0.01, true), (0.015, false)] {
+            p.on_report(Report::Sample {
+                run: 0,
+                row: row(t),
+                scheduled,
+            });
+        }
+        let path = p.export_csv().unwrap();
+        assert_eq!(path, dir.join("clump-haff-timeseries.csv"));
+        let rows = crate::io::read_timeseries(&path).unwrap();
+        assert_eq!(rows, vec![row(0.0), row(0.01)], "the scheduled rows only");
+        assert_eq!(
+            p.export_checkpoint(),
+            Action::Send(Command::ExportCheckpoint {
+                folder: dir.clone(),
+                prefix: "clump-haff".into(),
+            })
+        );
+        p.on_report(Report::Exported {
+            run: 0,
+            result: Err("x already holds files".into()),
+        });
+        assert_eq!(
+            p.message,
+            Some(("checkpoint not written: x already holds files".into(), true))
+        );
+        p.on_report(Report::Exported {
+            run: 0,
+            result: Ok(dir.join("c")),
+        });
+        assert_eq!(
+            p.message,
+            Some((format!("saved {}", dir.join("c").display()), false))
+        );
     }
 
     #[test]

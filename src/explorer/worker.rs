@@ -7,13 +7,16 @@
 //! a few milliseconds of wall time, so that a command is picked up promptly whatever the system
 //! does; dropping the [`Worker`] (or [`Worker::shutdown`]) ends the thread.
 
+use std::path::PathBuf;
 use std::sync::mpsc::{self, Receiver, RecvTimeoutError, Sender, TryRecvError};
 use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use super::channel::{Publisher, Subscriber, triple_buffer};
+use crate::cli::run::{Handover, write_resumable};
+use crate::observe::sensitivity::ClusterRow;
 use crate::observe::{self, ClusterDefinition, Row};
-use crate::sim::{AnySimulation, Counters, Measurements, SimConfig};
+use crate::sim::{AnySimulation, Counters, Measurements, Model, SimConfig};
 use crate::snapshot::Snapshot;
 
 /// How fast simulated time runs.
@@ -37,6 +40,14 @@ pub enum Command {
     PauseAt(Option<f64>),
     /// Start again from t = 0 with this system (the same one for a plain reset).
     Reset(Box<SimConfig>),
+    /// Write the present state into `folder/PREFIX-tTIME-checkpoint` (TIME the state's, to
+    /// four decimals) for `clump run --resume`; answered by [`Report::Exported`]. The run end
+    /// and sample schedule are chosen as [`WorkerOptions`] and the pause-at time say: see
+    /// `export_checkpoint` in this module.
+    ExportCheckpoint {
+        folder: PathBuf,
+        prefix: String,
+    },
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -71,7 +82,27 @@ pub enum Report {
     Sample { run: u64, row: Row, scheduled: bool },
     /// The run cannot go on, with the reason.
     Stopped { run: u64, reason: String },
+    /// A 1D system at time `index · dt` exactly, for the space-time diagram: rows come at even
+    /// spacing in simulated time. `dt` is a power of two times [`SPACETIME_DT0`]; it doubles
+    /// (to keep the rows to about one per frame interval of wall time), so that earlier rows
+    /// at odd multiples of the new `dt` are off the new spacing, and starts again from
+    /// [`SPACETIME_DT0`] on a reset or a change of speed.
+    SpacetimeRow {
+        run: u64,
+        index: u64,
+        dt: f64,
+        snapshot: Snapshot,
+    },
+    /// How a [`Command::ExportCheckpoint`] went: the folder written, or why not.
+    Exported {
+        run: u64,
+        result: Result<PathBuf, String>,
+    },
 }
+
+/// The first spacing of space-time rows in simulated time: a power of two, so that doubling it
+/// keeps every row time `index · dt` exact.
+pub const SPACETIME_DT0: f64 = 1.0 / 1024.0;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct WorkerOptions {
@@ -193,6 +224,36 @@ struct Session {
     initial_energy: f64,
     /// Index of the next scheduled sample: -1 for t = 0, then k for t_first · 10^(k / per_decade).
     next_sample: i64,
+    /// The scheduled samples so far, and for the granular gas the rows of clusters.csv at the
+    /// same times: what a checkpoint export writes as `clump run` would have.
+    rows: Vec<Row>,
+    cluster_rows: Vec<ClusterRow>,
+    /// Wall time spent advancing the system.
+    busy: Duration,
+    /// The space-time diagram's clock (1D only).
+    spacetime: Option<SpacetimeClock>,
+}
+
+/// When the next space-time row is due: at `next · dt`.
+struct SpacetimeClock {
+    dt: f64,
+    next: u64,
+    last: Option<Instant>,
+}
+
+impl SpacetimeClock {
+    /// From `SPACETIME_DT0`, the first row at `t` if it lies on that spacing, else the next.
+    fn starting_at(t: f64) -> Self {
+        Self {
+            dt: SPACETIME_DT0,
+            next: (t / SPACETIME_DT0).ceil() as u64,
+            last: None,
+        }
+    }
+
+    fn due(&self) -> f64 {
+        self.next as f64 * self.dt
+    }
 }
 
 /// Simulated time per batch, adapted so that a batch takes about the wall time wanted.
@@ -336,6 +397,19 @@ impl Looper {
             Command::SetSpeed(speed) => {
                 self.options.speed = speed;
                 self.pace.anchor = None;
+                // Another speed wants another spacing of rows: find it again from the finest.
+                if let Some(s) = &mut self.session
+                    && s.spacetime.is_some()
+                {
+                    s.spacetime = Some(SpacetimeClock::starting_at(s.sim.time()));
+                }
+            }
+            Command::ExportCheckpoint { folder, prefix } => {
+                let result = self.export_checkpoint(&folder, &prefix);
+                self.send(Report::Exported {
+                    run: self.run,
+                    result,
+                });
             }
             Command::Reset(config) => {
                 let running = self.state == RunState::Running;
@@ -361,10 +435,14 @@ impl Looper {
                 let initial_energy = sim.measure().kinetic_energy;
                 self.session = Some(Session {
                     clusters: ClusterDefinition::paper(config.dim),
+                    spacetime: (config.dim == 1).then(|| SpacetimeClock::starting_at(0.0)),
                     sim,
                     config: config.clone(),
                     initial_energy,
                     next_sample: -1,
+                    rows: Vec::new(),
+                    cluster_rows: Vec::new(),
+                    busy: Duration::ZERO,
                 });
                 self.state = if running {
                     RunState::Running
@@ -376,6 +454,7 @@ impl Looper {
                     config,
                 });
                 self.sample_due();
+                self.spacetime_due();
                 self.resume_clocks();
             }
             Err(e) => {
@@ -416,6 +495,9 @@ impl Looper {
             }
         };
         limit(scheduled_time(session.next_sample, &self.options));
+        if let Some(clock) = &session.spacetime {
+            limit(clock.due());
+        }
         let pause_at = self.pause_at.filter(|&p| p > t);
         if let Some(p) = pause_at {
             limit(p);
@@ -437,6 +519,7 @@ impl Looper {
             limit(due);
         }
         let result = session.sim.advance_to(end);
+        session.busy += now.elapsed();
         if full_batch {
             self.pace.adapt(now.elapsed(), self.options.batch);
         }
@@ -448,6 +531,7 @@ impl Looper {
         }
         let (now_t, collisions) = (session.sim.time(), session.sim.counters().collisions);
         self.sample_due();
+        self.spacetime_due();
         self.rate.update(collisions);
         let stepped = self.step_until.is_some_and(|until| now_t >= until);
         let reached = pause_at.is_some_and(|p| now_t >= p);
@@ -483,12 +567,19 @@ impl Looper {
             return;
         };
         while scheduled_time(session.next_sample, &self.options) <= session.sim.time() {
-            let row = observe::measure(
+            // As `clump run` samples: one snapshot serves the row and clusters.csv's row.
+            let snapshot = (session.config.model == Model::Ggm).then(|| session.sim.snapshot());
+            let row = observe::measure_on(
                 &session.sim,
-                session.config.model,
+                snapshot.as_ref(),
                 &session.clusters,
                 session.initial_energy,
             );
+            if let Some(s) = &snapshot {
+                let cluster_row = ClusterRow::measure(s, &session.clusters, row.mean_mass);
+                session.cluster_rows.push(cluster_row);
+            }
+            session.rows.push(row);
             session.next_sample += 1;
             let report = Report::Sample {
                 run: self.run,
@@ -498,6 +589,68 @@ impl Looper {
             // The window may be gone; the thread then ends at the next command check.
             let _ = self.reports.send(report);
         }
+    }
+
+    /// Sends the space-time row whose time has come (the clock stands exactly on it after a
+    /// batch cut there), and doubles the spacing if rows come faster than frames.
+    fn spacetime_due(&mut self) {
+        let Some(session) = &mut self.session else {
+            return;
+        };
+        let Some(clock) = &mut session.spacetime else {
+            return;
+        };
+        let t = session.sim.time();
+        if clock.due() > t {
+            return;
+        }
+        let report = Report::SpacetimeRow {
+            run: self.run,
+            index: clock.next,
+            dt: clock.dt,
+            snapshot: session.sim.snapshot(),
+        };
+        if clock
+            .last
+            .is_some_and(|at| at.elapsed() < self.options.frame_interval)
+        {
+            clock.dt *= 2.0;
+        }
+        clock.last = Some(Instant::now());
+        clock.next = (t / clock.dt).floor() as u64 + 1;
+        // The window may be gone; the thread then ends at the next command check.
+        let _ = self.reports.send(report);
+    }
+
+    /// Writes the present state into `dir` for `clump run --resume`, between two events: the
+    /// samples so far on `clump run`'s schedule (t_first and samples per decade as the worker
+    /// samples), the explorer's E0, and a run end of the pause-at time if that lies ahead, else
+    /// one decade after the present (or after t_first at t = 0).
+    fn export_checkpoint(&self, folder: &std::path::Path, prefix: &str) -> Result<PathBuf, String> {
+        let Some(session) = &self.session else {
+            return Err("there is no system to export".into());
+        };
+        let t = session.sim.time();
+        let dir = folder.join(format!("{prefix}-t{t:.4}-checkpoint"));
+        let t_end = self
+            .pause_at
+            .filter(|&p| p > t)
+            .unwrap_or(10.0 * t.max(self.options.t_first));
+        let handover = Handover {
+            sim: &session.sim,
+            config: &session.config,
+            clusters: &session.clusters,
+            t_first: self.options.t_first,
+            samples_per_decade: self.options.samples_per_decade,
+            t_end,
+            rows: &session.rows,
+            cluster_rows: &session.cluster_rows,
+            initial_energy: session.initial_energy,
+            wall_seconds: session.busy.as_secs_f64(),
+        };
+        write_resumable(&dir, &handover)
+            .map(|()| dir)
+            .map_err(|e| format!("{e:#}"))
     }
 
     /// A sample at the current time, off the schedule.
