@@ -318,12 +318,20 @@ fn export_and_resume(name: &str, config: SimConfig, paused: bool) {
             }
         }
         Model::Ggm => {
-            let clusters: Vec<f64> = csv::Reader::from_path(dir.join("clusters.csv"))
+            let clusters: Vec<(f64, f64)> = csv::Reader::from_path(dir.join("clusters.csv"))
                 .unwrap()
                 .records()
-                .map(|r| r.unwrap()[0].parse().unwrap())
+                .map(|r| {
+                    let r = r.unwrap();
+                    (r[0].parse().unwrap(), r[1].parse().unwrap())
+                })
                 .collect();
-            assert_eq!(clusters, all, "clusters.csv has a row at every sample");
+            let expected: Vec<(f64, f64)> = rows.iter().map(|r| (r.t, r.mean_mass)).collect();
+            assert_eq!(
+                clusters, expected,
+                "clusters.csv has a row at every sample, its own definition's mean mass that of \
+                 timeseries.csv"
+            );
         }
     }
 }

@@ -225,13 +225,71 @@ struct Session {
     /// Index of the next scheduled sample: -1 for t = 0, then k for t_first · 10^(k / per_decade).
     next_sample: i64,
     /// The scheduled samples so far, and for the granular gas the rows of clusters.csv at the
-    /// same times: what a checkpoint export writes as `clump run` would have.
+    /// same times (measured aside): what a checkpoint export writes as `clump run` would have.
     rows: Vec<Row>,
-    cluster_rows: Vec<ClusterRow>,
+    cluster_log: Option<ClusterLog>,
     /// Wall time spent advancing the system.
     busy: Duration,
     /// The space-time diagram's clock (1D only).
     spacetime: Option<SpacetimeClock>,
+}
+
+/// Scheduled granular-gas samples waiting for their clusters.csv row at most: a bound on the
+/// snapshots held when the measuring thread falls behind (the simulation then waits for it).
+const CLUSTER_QUEUE: usize = 4;
+
+/// The rows of clusters.csv, measured on a thread of their own: the four cluster searches of a
+/// row cost five times what the time-series row does (150 ms for 100,000 discs), which the
+/// simulation thread should not pay for an export that may never come.
+struct ClusterLog {
+    jobs: mpsc::SyncSender<(Snapshot, f64)>,
+    results: Receiver<ClusterRow>,
+    rows: Vec<ClusterRow>,
+    sent: usize,
+}
+
+impl ClusterLog {
+    /// The thread ends once the log is dropped, after the search in progress.
+    fn spawn(clusters: ClusterDefinition) -> std::io::Result<Self> {
+        let (jobs, queue) = mpsc::sync_channel::<(Snapshot, f64)>(CLUSTER_QUEUE);
+        let (done, results) = mpsc::channel();
+        std::thread::Builder::new()
+            .name("clump clusters".into())
+            .spawn(move || {
+                for (snapshot, mean_mass) in queue {
+                    let row = ClusterRow::measure(&snapshot, &clusters, mean_mass);
+                    if done.send(row).is_err() {
+                        return;
+                    }
+                }
+            })?;
+        Ok(Self {
+            jobs,
+            results,
+            rows: Vec::new(),
+            sent: 0,
+        })
+    }
+
+    /// Queues the row of a sample (waiting if [`CLUSTER_QUEUE`] are queued already).
+    fn push(&mut self, snapshot: Snapshot, mean_mass: f64) {
+        if self.jobs.send((snapshot, mean_mass)).is_ok() {
+            self.sent += 1;
+        }
+        self.rows.extend(self.results.try_iter());
+    }
+
+    /// Every row queued so far, waiting for those still being measured.
+    fn rows(&mut self) -> Result<&[ClusterRow], String> {
+        while self.rows.len() < self.sent {
+            let row = self
+                .results
+                .recv()
+                .map_err(|_| "the clusters.csv rows could not be measured".to_string())?;
+            self.rows.push(row);
+        }
+        Ok(&self.rows)
+    }
 }
 
 /// When the next space-time row is due: at `next · dt`.
@@ -441,7 +499,10 @@ impl Looper {
                     initial_energy,
                     next_sample: -1,
                     rows: Vec::new(),
-                    cluster_rows: Vec::new(),
+                    // Without the thread an export says that clusters.csv is incomplete.
+                    cluster_log: (config.model == Model::Ggm)
+                        .then(|| ClusterLog::spawn(ClusterDefinition::paper(config.dim)).ok())
+                        .flatten(),
                     busy: Duration::ZERO,
                 });
                 self.state = if running {
@@ -575,9 +636,8 @@ impl Looper {
                 &session.clusters,
                 session.initial_energy,
             );
-            if let Some(s) = &snapshot {
-                let cluster_row = ClusterRow::measure(s, &session.clusters, row.mean_mass);
-                session.cluster_rows.push(cluster_row);
+            if let (Some(s), Some(log)) = (snapshot, &mut session.cluster_log) {
+                log.push(s, row.mean_mass);
             }
             session.rows.push(row);
             session.next_sample += 1;
@@ -626,9 +686,17 @@ impl Looper {
     /// samples so far on `clump run`'s schedule (t_first and samples per decade as the worker
     /// samples), the explorer's E0, and a run end of the pause-at time if that lies ahead, else
     /// one decade after the present (or after t_first at t = 0).
-    fn export_checkpoint(&self, folder: &std::path::Path, prefix: &str) -> Result<PathBuf, String> {
-        let Some(session) = &self.session else {
+    fn export_checkpoint(
+        &mut self,
+        folder: &std::path::Path,
+        prefix: &str,
+    ) -> Result<PathBuf, String> {
+        let Some(session) = &mut self.session else {
             return Err("there is no system to export".into());
+        };
+        let cluster_rows = match &mut session.cluster_log {
+            Some(log) => log.rows()?,
+            None => &[],
         };
         let t = session.sim.time();
         let dir = folder.join(format!("{prefix}-t{t:.4}-checkpoint"));
@@ -644,7 +712,7 @@ impl Looper {
             samples_per_decade: self.options.samples_per_decade,
             t_end,
             rows: &session.rows,
-            cluster_rows: &session.cluster_rows,
+            cluster_rows,
             initial_energy: session.initial_energy,
             wall_seconds: session.busy.as_secs_f64(),
         };
