@@ -126,42 +126,34 @@ impl<const D: usize> Grid<D> {
         set
     }
 
-    /// Every cell within one step of `centre` along each axis except `fixed`, which stays put.
+    /// Every cell within one step of `centre` along each axis except `fixed`, which stays put;
+    /// the first axis varies fastest, so that the cells come in memory order row by row.
+    #[inline(always)]
     fn collect_block(&self, centre: &[u32; D], fixed: Option<usize>, set: &mut CellSet) {
-        // Per axis, the (at most three) index contributions coordinate × stride.
-        let mut parts = [[0u32; 3]; D];
-        let mut counts = [3usize; D];
+        // Built axis by axis: the block so far, repeated at the three offsets of the next axis.
+        set.0[0] = 0;
+        set.1 = 1;
         let mut stride = 1u32;
-        for k in 0..D {
-            let c = centre[k];
+        for (k, &c) in centre.iter().enumerate() {
+            let len = set.1;
             if Some(k) == fixed {
-                parts[k][0] = c * stride;
-                counts[k] = 1;
+                for index in &mut set.0[..len] {
+                    *index += c * stride;
+                }
             } else {
-                parts[k] = [
+                let offsets = [
                     self.step(c, false) * stride,
                     c * stride,
                     self.step(c, true) * stride,
                 ];
+                for (copy, offset) in offsets.into_iter().enumerate().rev() {
+                    for m in 0..len {
+                        set.0[copy * len + m] = set.0[m] + offset;
+                    }
+                }
+                set.1 = 3 * len;
             }
             stride *= self.cells_per_side as u32;
-        }
-        let mut digit = [0usize; D];
-        loop {
-            set.0[set.1] = (0..D).map(|k| parts[k][digit[k]]).sum();
-            set.1 += 1;
-            let mut k = 0;
-            loop {
-                if k == D {
-                    return;
-                }
-                digit[k] += 1;
-                if digit[k] < counts[k] {
-                    break;
-                }
-                digit[k] = 0;
-                k += 1;
-            }
         }
     }
 

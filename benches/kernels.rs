@@ -1,0 +1,114 @@
+//! The engine's kernels one by one, for comparing an optimisation of a kernel without the noise
+//! of a whole run: the pair prediction, the collision rules, the event queue at the size of the
+//! standard systems, and the cell neighbourhood. `cargo bench --bench kernels`.
+//! Whole-engine throughput is `clump bench`.
+
+use clump::sim::cells::Grid;
+use clump::sim::collide::{bounce, contact_time_before, merge};
+use clump::sim::queue::EventQueue;
+use clump::sim::vector::Vector;
+use divan::counter::ItemsCount;
+use divan::{Bencher, black_box};
+use rand::{RngExt as _, SeedableRng as _};
+
+const PAIRS: usize = 4096;
+
+fn main() {
+    divan::main();
+}
+
+fn rng() -> rand_pcg::Pcg64 {
+    rand_pcg::Pcg64::seed_from_u64(3)
+}
+
+/// Separations and relative velocities of neighbour pairs as the scan meets them: partners
+/// anywhere in the 3 × 3 × 3 block of unit cells, thermal relative velocities.
+fn neighbour_pairs() -> Vec<(Vector<3>, Vector<3>)> {
+    let mut rng = rng();
+    (0..PAIRS)
+        .map(|_| {
+            let dr = std::array::from_fn(|_| rng.random_range(-2.0..2.0));
+            let dv = std::array::from_fn(|_| rng.random_range(-2.0..2.0));
+            (dr, dv)
+        })
+        .collect()
+}
+
+/// The pair scan's test, with the horizon a scan typically holds (a mean free time).
+#[divan::bench]
+fn contact_time(bencher: Bencher) {
+    let pairs = neighbour_pairs();
+    bencher.counter(ItemsCount::new(PAIRS)).bench(|| {
+        pairs
+            .iter()
+            .map(|(dr, dv)| contact_time_before(dr, dv, 1.0, black_box(0.2)))
+            .fold(f64::INFINITY, f64::min)
+    });
+}
+
+/// Pairs exactly at contact and approaching, as the collision rules see them.
+fn contacts() -> Vec<(Vector<3>, Vector<3>, Vector<3>)> {
+    neighbour_pairs()
+        .into_iter()
+        .map(|(dr, dv)| {
+            let length = dr.iter().map(|x| x * x).sum::<f64>().sqrt();
+            let dr: Vector<3> = dr.map(|x| x / length);
+            let b: f64 = dr.iter().zip(&dv).map(|(a, b)| a * b).sum();
+            let dv = std::array::from_fn(|k| dv[k] - (b.abs() + 0.1) * dr[k]);
+            (dr, dv, [0.0; 3])
+        })
+        .collect()
+}
+
+#[divan::bench]
+fn restitution(bencher: Bencher) {
+    let pairs = contacts();
+    bencher.counter(ItemsCount::new(PAIRS)).bench(|| {
+        pairs
+            .iter()
+            .map(|(dr, dv, _)| bounce(dr, dv, 1.0, black_box(1.0), 0.8).energy_loss)
+            .sum::<f64>()
+    });
+}
+
+#[divan::bench]
+fn aggregation(bencher: Bencher) {
+    let pairs = contacts();
+    bencher.counter(ItemsCount::new(PAIRS)).bench(|| {
+        pairs
+            .iter()
+            .map(|(dr, dv, v)| merge(dr, v, dv, 1.0, black_box(2.0), 1.0, 1.26).diameter)
+            .sum::<f64>()
+    });
+}
+
+/// The queue as the engine drives it, at N = 10⁵: take the earliest event and file its
+/// particle's next one a random time later (exponential, as free flights are).
+#[divan::bench(args = [10_000, 100_000, 1_000_000])]
+fn queue_next_event(bencher: Bencher, n: usize) {
+    let mut rng = rng();
+    let times: Vec<f64> = (0..n).map(|_| -rng.random::<f64>().ln()).collect();
+    let delays: Vec<f64> = (0..PAIRS).map(|_| -rng.random::<f64>().ln()).collect();
+    let mut queue = EventQueue::new(&times);
+    bencher.counter(ItemsCount::new(PAIRS)).bench_local(|| {
+        for &delay in &delays {
+            let (now, i) = queue.peek();
+            queue.update(i, now + delay);
+        }
+    });
+}
+
+#[divan::bench]
+fn cell_neighbourhood(bencher: Bencher) {
+    let grid = Grid::<3>::new(56.0, 1.0, 0);
+    let mut rng = rng();
+    let coords: Vec<[u32; 3]> = (0..PAIRS)
+        .map(|_| std::array::from_fn(|_| rng.random_range(0..56)))
+        .collect();
+    bencher.counter(ItemsCount::new(PAIRS)).bench(|| {
+        coords
+            .iter()
+            .map(|c| grid.neighbourhood(c).0[26])
+            .fold(0, u32::wrapping_add)
+    });
+}
