@@ -5,7 +5,7 @@ use rand::RngExt;
 use rand_distr::{Distribution, StandardNormal};
 use rand_pcg::Pcg64;
 
-use super::cells::{Grid, NONE};
+use super::cells::NONE;
 use super::config::VelocityDistribution;
 use super::vector::{Vector, minimum_image, norm2, sub};
 
@@ -42,12 +42,14 @@ fn random_rods<const D: usize>(n: usize, box_len: f64, rng: &mut Pcg64) -> Vec<V
         .collect()
 }
 
+/// Random sequential insertion: uniform trial positions, each kept if it overlaps no sphere kept
+/// before, until `n` are placed or the attempt budget runs out.
 fn random_insertion<const D: usize>(
     n: usize,
     box_len: f64,
     rng: &mut Pcg64,
 ) -> Option<Vec<Vector<D>>> {
-    let mut grid = Grid::<D>::new(box_len, 1.0, n);
+    let mut grid = InsertionGrid::<D>::new(box_len, n);
     let mut positions: Vec<Vector<D>> = Vec::with_capacity(n);
     let budget = 200 * n as u64 + 1_000_000;
     let mut attempts = 0u64;
@@ -58,23 +60,193 @@ fn random_insertion<const D: usize>(
         }
         let x: Vector<D> = std::array::from_fn(|_| rng.random::<f64>() * box_len);
         let coord = grid.coord_of(&x);
-        let (cells, len) = grid.neighbourhood(&coord);
-        let overlaps = cells[..len].iter().any(|&c| {
-            let mut k = grid.head[c as usize];
-            while k != NONE {
-                if norm2(&minimum_image(sub(&positions[k as usize], &x), box_len)) < 1.0 {
-                    return true;
-                }
-                k = grid.next[k as usize];
-            }
-            false
-        });
-        if !overlaps {
-            grid.insert(positions.len(), coord);
+        if !grid.overlaps(&x, &coord) {
+            grid.insert(x, &coord);
             positions.push(x);
         }
     }
     Some(positions)
+}
+
+/// The spheres kept so far, on cells of side at least one diameter (the layout of
+/// [`super::cells::Grid`]), arranged for the overlap test of one trial position.
+///
+/// Insertion is bound by memory latency: most trials at φ = 0.3 are rejected after a look at a
+/// few neighbours, and a linked list per cell would cost a cache miss per neighbour. So most
+/// spheres sit in `sorted`, ordered by cell with `start` as offsets (compressed rows): the three
+/// cells of a row along the first axis are one contiguous slice. The spheres kept since the last
+/// rebuild sit in `recent` with a linked list per cell; when they reach an eighth of cells plus
+/// spheres, everything is sorted again (O(cells + n) each time). The decisions are those of a
+/// test against every sphere kept, made with the same arithmetic, so a seed gives the same
+/// placement as before this layout (tested against a brute-force search).
+struct InsertionGrid<const D: usize> {
+    cells_per_side: usize,
+    side: f64,
+    box_len: f64,
+    /// `sorted[start[c]..start[c + 1]]` are the positions in cell `c`; `start` has one entry more
+    /// than there are cells.
+    start: Vec<u32>,
+    sorted: Vec<Vector<D>>,
+    /// Cell index of every kept sphere, in the order kept (sorted ones first).
+    cell: Vec<u32>,
+    /// Positions kept since the last rebuild (`cell[sorted.len()..]` are their cells), the
+    /// first of each cell's list in `head` and the next in `next`.
+    recent: Vec<Vector<D>>,
+    head: Vec<u32>,
+    next: Vec<u32>,
+    /// One bit per cell, set where `head` names a recent sphere: a lookup that fits the cache
+    /// where `head` would not.
+    has_recent: Vec<u64>,
+    /// Offsets along the other axes of the rows of cells around a sphere's own, nearest first
+    /// (its own row, then those across a face, then across an edge).
+    rows: Vec<[isize; D]>,
+}
+
+impl<const D: usize> InsertionGrid<D> {
+    fn new(box_len: f64, capacity: usize) -> Self {
+        // As in `Grid::new` with a minimum side of one diameter.
+        let fit = box_len.floor();
+        let cells_per_side = if fit >= 3.0 { fit as usize } else { 1 };
+        let cells = cells_per_side.pow(D as u32);
+        let mut rows: Vec<[isize; D]> = (0..3usize.pow(D as u32 - 1))
+            .map(|r| {
+                let mut rest = r;
+                std::array::from_fn(|k| {
+                    if k == 0 {
+                        return 0;
+                    }
+                    let digit = rest % 3;
+                    rest /= 3;
+                    [0, 1, -1][digit]
+                })
+            })
+            .collect();
+        rows.sort_by_key(|offset| offset.iter().filter(|&&o| o != 0).count());
+        if cells_per_side == 1 {
+            rows.truncate(1);
+        }
+        Self {
+            cells_per_side,
+            side: box_len / cells_per_side as f64,
+            box_len,
+            start: vec![0; cells + 1],
+            sorted: Vec::with_capacity(capacity),
+            cell: Vec::with_capacity(capacity),
+            recent: Vec::new(),
+            head: vec![NONE; cells],
+            next: Vec::new(),
+            has_recent: vec![0; cells.div_ceil(64)],
+            rows,
+        }
+    }
+
+    /// The cell coordinates of a position inside the box (`Grid::coord_of`; truncation is the
+    /// floor for the non-negative coordinates here).
+    #[inline(always)]
+    fn coord_of(&self, x: &Vector<D>) -> [usize; D] {
+        let last = self.cells_per_side - 1;
+        std::array::from_fn(|k| ((x[k] / self.side) as usize).min(last))
+    }
+
+    #[inline(always)]
+    fn touches(&self, p: &Vector<D>, x: &Vector<D>) -> bool {
+        norm2(&minimum_image(sub(p, x), self.box_len)) < 1.0
+    }
+
+    /// Whether a sphere at `x` (in cell `coord`) would overlap one kept already. The rows of the
+    /// neighbourhood are looked at nearest first (the sphere's own row, then those across a face),
+    /// so that a rejected trial usually stops after one or two slices.
+    fn overlaps(&self, x: &Vector<D>, coord: &[usize; D]) -> bool {
+        let m = self.cells_per_side;
+        let cx = coord[0];
+        for offset in &self.rows {
+            // Index of the row's first cell (first axis fastest).
+            let mut base = 0;
+            for k in (1..D).rev() {
+                let c = (coord[k] + m).wrapping_add_signed(offset[k]) % m;
+                base = base * m + c;
+            }
+            let base = base * m;
+            // The row's three cells as at most two slices of the sorted part.
+            let (a, b) = if m == 1 {
+                ((base, base + 1), (0, 0))
+            } else if cx == 0 {
+                ((base, base + 2), (base + m - 1, base + m))
+            } else if cx == m - 1 {
+                ((base + m - 2, base + m), (base, base + 1))
+            } else {
+                ((base + cx - 1, base + cx + 2), (0, 0))
+            };
+            for (lo, hi) in [a, b] {
+                let (lo, hi) = (self.start[lo] as usize, self.start[hi] as usize);
+                if self.sorted[lo..hi].iter().any(|p| self.touches(p, x)) {
+                    return true;
+                }
+            }
+            if !self.recent.is_empty() {
+                for (lo, hi) in [a, b] {
+                    for c in lo..hi {
+                        if self.has_recent[c / 64] & (1 << (c % 64)) == 0 {
+                            continue;
+                        }
+                        let mut k = self.head[c];
+                        while k != NONE {
+                            if self.touches(&self.recent[k as usize], x) {
+                                return true;
+                            }
+                            k = self.next[k as usize];
+                        }
+                    }
+                }
+            }
+        }
+        false
+    }
+
+    fn insert(&mut self, x: Vector<D>, coord: &[usize; D]) {
+        let m = self.cells_per_side;
+        let c = (0..D).rev().fold(0, |index, k| index * m + coord[k]);
+        self.cell.push(c as u32);
+        self.next.push(self.head[c]);
+        self.head[c] = self.recent.len() as u32;
+        self.has_recent[c / 64] |= 1 << (c % 64);
+        self.recent.push(x);
+        // A rebuild costs O(cells + n): at most one per (cells + n) / 8 insertions keeps their
+        // total within a few passes over the final arrays.
+        if self.recent.len() > (self.start.len() + self.sorted.len()) / 8 {
+            self.rebuild();
+        }
+    }
+
+    /// Moves the recent spheres into the sorted part (a counting sort of all by cell).
+    fn rebuild(&mut self) {
+        for &c in &self.cell[self.sorted.len()..] {
+            self.head[c as usize] = NONE;
+        }
+        self.has_recent.fill(0);
+        self.next.clear();
+        self.start.fill(0);
+        for &c in &self.cell {
+            self.start[c as usize + 1] += 1;
+        }
+        for c in 1..self.start.len() {
+            self.start[c] += self.start[c - 1];
+        }
+        let mut fill = self.start.clone();
+        let mut sorted = vec![[0.0; D]; self.cell.len()];
+        for (x, &c) in self.sorted.iter().chain(&self.recent).zip(&self.cell) {
+            sorted[fill[c as usize] as usize] = *x;
+            fill[c as usize] += 1;
+        }
+        self.sorted = sorted;
+        self.recent.clear();
+        // `cell` follows the new order: each cell's index repeated for its spheres.
+        self.cell.clear();
+        for c in 0..self.start.len() - 1 {
+            let count = (self.start[c + 1] - self.start[c]) as usize;
+            self.cell.extend(std::iter::repeat_n(c as u32, count));
+        }
+    }
 }
 
 /// The first `n` sites, in random order, of the smallest simple lattice with at least `n` sites.
@@ -140,6 +312,7 @@ pub fn velocities<const D: usize>(
 mod tests {
     use super::*;
     use rand::SeedableRng;
+    use std::f64::consts::PI;
 
     fn no_overlap<const D: usize>(p: &[Vector<D>], box_len: f64) -> bool {
         (0..p.len()).all(|i| {
@@ -160,6 +333,46 @@ mod tests {
         };
         assert!(no_overlap(&p1, 400.0));
         assert!(p1.iter().all(|x| x[0] >= 0.0 && x[0] < 400.0));
+    }
+
+    /// Random sequential insertion against every sphere kept: the definition the grid must match.
+    fn brute_force_insertion<const D: usize>(
+        n: usize,
+        box_len: f64,
+        rng: &mut Pcg64,
+    ) -> Vec<Vector<D>> {
+        let mut kept: Vec<Vector<D>> = Vec::new();
+        while kept.len() < n {
+            let x: Vector<D> = std::array::from_fn(|_| rng.random::<f64>() * box_len);
+            if kept
+                .iter()
+                .all(|p| norm2(&minimum_image(sub(p, &x), box_len)) >= 1.0)
+            {
+                kept.push(x);
+            }
+        }
+        kept
+    }
+
+    fn same_as_brute_force<const D: usize>(n: usize, box_len: f64, seed: u64) {
+        let mut a = Pcg64::seed_from_u64(seed);
+        let mut b = Pcg64::seed_from_u64(seed);
+        let grid = random_insertion::<D>(n, box_len, &mut a).expect("insertion fell back");
+        assert_eq!(grid, brute_force_insertion::<D>(n, box_len, &mut b));
+        // The generator is left where it was: the velocities drawn next are the same too.
+        assert_eq!(a.random::<u64>(), b.random::<u64>());
+    }
+
+    #[test]
+    fn insertion_grid_keeps_exactly_the_spheres_a_full_search_keeps() {
+        // Dense enough for many rejections and several rebuilds, boxes of one cell and of
+        // three cells per side (every row wrapping), and a larger one.
+        same_as_brute_force::<3>(1500, (1500.0 * PI / 6.0 / 0.3_f64).cbrt(), 11);
+        same_as_brute_force::<3>(3, 2.5, 12);
+        same_as_brute_force::<3>(8, 3.2, 13);
+        same_as_brute_force::<2>(1200, (1200.0 * PI / 4.0 / 0.5_f64).sqrt(), 14);
+        same_as_brute_force::<2>(6, 3.0, 15);
+        same_as_brute_force::<2>(4, 2.9, 16);
     }
 
     #[test]
