@@ -1,20 +1,11 @@
 //! The `clump` binary as a user meets it: outputs, determinism and bad input.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
-fn clump(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_clump"))
-        .args(args)
-        .output()
-        .expect("clump runs")
-}
+use std::path::Path;
+use std::process::Output;
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("clump-cli-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
+use common::{clump, scratch};
 
 fn run_into(out: &Path, extra: &[&str]) -> Output {
     let mut args = vec![
@@ -242,10 +233,7 @@ fn bad_input_is_refused_with_a_clear_message() {
         ),
     ];
     for (args, flag) in cases {
-        let result = Command::new(env!("CARGO_BIN_EXE_clump"))
-            .args(&args)
-            .output()
-            .unwrap();
+        let result = clump(&args);
         let stderr = String::from_utf8_lossy(&result.stderr);
         assert_eq!(result.status.code(), Some(2), "{args:?}: {stderr}");
         assert!(

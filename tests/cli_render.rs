@@ -4,33 +4,12 @@
 //! The rendering tests need a graphics adapter; lavapipe (`mesa-vulkan-drivers`, installed by
 //! `.ci/run`) is enough. Where there is none they check the one-sentence refusal instead.
 
-use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+mod common;
 
+use std::path::Path;
+
+use common::{clump, clump_env, linear, scratch, stderr};
 use image::RgbaImage;
-
-fn clump(args: &[&str]) -> Output {
-    clump_env(args, &[])
-}
-
-fn clump_env(args: &[&str], env: &[(&str, &str)]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_clump"))
-        .args(args)
-        .envs(env.iter().copied())
-        .output()
-        .expect("clump runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("clump-render-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    let _ = std::fs::remove_file(&dir);
-    dir
-}
-
-fn stderr(o: &Output) -> String {
-    String::from_utf8_lossy(&o.stderr).into_owned()
-}
 
 /// Whether this machine can render at all; without an adapter `clump render` must say so in
 /// one sentence with exit status 1, which is checked here instead.
@@ -68,15 +47,6 @@ fn png(path: &Path) -> RgbaImage {
     image::open(path)
         .unwrap_or_else(|e| panic!("{}: {e}", path.display()))
         .to_rgba8()
-}
-
-fn linear(c: u8) -> f64 {
-    let c = c as f64 / 255.0;
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
 }
 
 #[test]

@@ -1,6 +1,8 @@
 //! The explorer: its simulation thread and channels without a window, and the real window under
 //! Xvfb with the software renderer, checked on the pixels of its own screenshot.
 
+mod common;
+
 use std::path::{Path, PathBuf};
 use std::process::{Command, Output};
 use std::time::{Duration, Instant};
@@ -11,6 +13,7 @@ use clump::explorer::worker::{
 };
 use clump::render::Palette;
 use clump::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
+use common::{command, scratch_dir};
 
 fn gas(n: usize, seed: u64) -> SimConfig {
     SimConfig::new(
@@ -215,7 +218,7 @@ fn export_and_resume(name: &str, config: SimConfig, paused: bool) {
             f.snapshot.time > 0.5
         });
     }
-    let folder = scratch(&format!("export-{name}"));
+    let folder = scratch_dir(&format!("export-{name}"));
     worker.send(SimCommand::ExportCheckpoint {
         folder: folder.clone(),
         prefix: "clump-test".into(),
@@ -255,7 +258,7 @@ fn export_and_resume(name: &str, config: SimConfig, paused: bool) {
     assert!(times.last().is_some_and(|&t| t <= t_export) && schedule[times.len()] > t_export);
     let (p0, scale, mass0) = momentum(&exported);
 
-    let out = clump()
+    let out = command()
         .args(["run", "--quiet", "--checkpoint-every", "0", "--resume"])
         .arg(&dir)
         .output()
@@ -353,7 +356,7 @@ fn a_checkpoint_export_never_overwrites_a_folder() {
         ..WorkerOptions::default()
     };
     let worker = Worker::spawn(gas(300, 1), options).unwrap();
-    let folder = scratch("export-twice");
+    let folder = scratch_dir("export-twice");
     let export = || {
         worker.send(SimCommand::ExportCheckpoint {
             folder: folder.clone(),
@@ -388,7 +391,7 @@ fn the_time_series_export_has_the_columns_of_clump_run() {
         }
     }
     assert!(worker.shutdown());
-    let path = scratch("csv").join("series.csv");
+    let path = scratch_dir("csv").join("series.csv");
     history.write_csv(&path).unwrap();
     let text = std::fs::read_to_string(&path).unwrap();
     assert_eq!(
@@ -519,17 +522,6 @@ fn picking_reports_the_particle_under_the_cursor() {
 
 // ---- the real window ----
 
-fn clump() -> Command {
-    Command::new(env!("CARGO_BIN_EXE_clump"))
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("clump-explorer-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 /// `clump explore ARGS` in a virtual X server with software rendering.
 fn explore_under_xvfb(args: &[&str], runtime_dir: &Path) -> Output {
     let has_xvfb = Command::new("sh")
@@ -554,7 +546,7 @@ fn explore_under_xvfb(args: &[&str], runtime_dir: &Path) -> Output {
 }
 
 fn private_dir(name: &str) -> PathBuf {
-    let dir = scratch(name);
+    let dir = scratch_dir(name);
     #[cfg(unix)]
     {
         use std::os::unix::fs::PermissionsExt;
@@ -606,7 +598,7 @@ fn viridis() -> Vec<[u8; 3]> {
 /// Runs the window on `system` (a preset or model flags) for `frames` frames and returns its
 /// screenshot and what it printed.
 fn run_smoke(name: &str, system: &[&str], frames: &str) -> (image::RgbaImage, String) {
-    let dir = scratch(name);
+    let dir = scratch_dir(name);
     let shot = dir.join("shot.png");
     let mut args = system.to_vec();
     args.extend(["--frames", frames, "--screenshot", shot.to_str().unwrap()]);
@@ -682,7 +674,7 @@ fn the_window_shows_1d_and_3d_systems() {
 
 #[test]
 fn without_a_display_one_sentence_and_a_failure() {
-    let out = clump()
+    let out = command()
         .args(["explore", "--preset", "haff"])
         .env_remove("DISPLAY")
         .env_remove("WAYLAND_DISPLAY")
@@ -702,7 +694,7 @@ fn without_a_display_one_sentence_and_a_failure() {
 
 #[test]
 fn bad_presets_are_one_sentence_with_exit_status_2() {
-    let out = clump()
+    let out = command()
         .args(["explore", "--preset", "no-such-thing"])
         .output()
         .unwrap();
@@ -713,14 +705,14 @@ fn bad_presets_are_one_sentence_with_exit_status_2() {
         "{stderr}"
     );
 
-    let dir = scratch("bad-preset");
+    let dir = scratch_dir("bad-preset");
     let file = dir.join("mine.toml");
     std::fs::write(
         &file,
         "description = \"x\"\nmodel = \"ggm\"\ndim = 2\nphi = 0.3\nn = 100\nspeed = 3\n",
     )
     .unwrap();
-    let out = clump()
+    let out = command()
         .args(["explore", "--preset", file.to_str().unwrap()])
         .output()
         .unwrap();
@@ -739,7 +731,7 @@ fn bad_presets_are_one_sentence_with_exit_status_2() {
 
 #[test]
 fn model_flags_are_checked_like_clump_runs() {
-    let out = clump()
+    let out = command()
         .args([
             "explore", "--model", "ggm", "--dim", "2", "--phi", "0.9", "--n", "100",
         ])
@@ -747,7 +739,7 @@ fn model_flags_are_checked_like_clump_runs() {
         .unwrap();
     assert_eq!(out.status.code(), Some(2));
     assert!(String::from_utf8_lossy(&out.stderr).contains("--phi 0.9"));
-    let out = clump()
+    let out = command()
         .args(["explore", "--preset", "fig1", "--seed", "3"])
         .output()
         .unwrap();

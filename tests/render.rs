@@ -1,6 +1,8 @@
 //! Rendering checked on real pixels: colours, radii, coverage, occlusion, periodic images and
 //! the colour bar. Skips (with a message) only when the machine has no graphics adapter at all.
 
+mod common;
+
 use std::sync::{Mutex, MutexGuard, OnceLock};
 
 use clump::render::headless::Headless;
@@ -9,6 +11,7 @@ use clump::render::{
     Camera3d, ColorBy, ColorRange, Coloring, Palette, RenderError, Renderer, Slab, View,
 };
 use clump::snapshot::Snapshot;
+use common::linear;
 use image::RgbaImage;
 use rand::{RngExt as _, SeedableRng as _};
 
@@ -62,15 +65,6 @@ fn plain_view() -> View {
 
 fn viridis(t: f64) -> [u8; 3] {
     Palette::Viridis.eval(t)
-}
-
-fn linear(c: u8) -> f64 {
-    let c = c as f64 / 255.0;
-    if c <= 0.04045 {
-        c / 12.92
-    } else {
-        ((c + 0.055) / 1.055).powf(2.4)
-    }
 }
 
 /// Fraction of `colour` over a black background at each pixel, from the light (linear) sum.

@@ -1,12 +1,15 @@
 //! The granular gas's cluster-definition variants: `clump run` writes them to clusters.csv at
 //! the samples of timeseries.csv, and `clump analyze` reports ζ for each.
+mod common;
+
 use std::f64::consts::PI;
 use std::fs;
-use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::path::Path;
+use std::process::Stdio;
 use std::time::Duration;
 
 use clump::analysis::{AnalyzeArgs, run_analyze};
+use common::{LONG_GGM, clump, command, scratch_dir, signal_once_written, stderr};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_pcg::Pcg64Mcg;
@@ -16,28 +19,12 @@ const CLUSTERS_HEADER: &str =
 const TIMESERIES_HEADER: &str =
     "t,collisions,n_particles,kinetic_energy,energy_ratio,temperature,v_rms,mean_mass,virial";
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("sensitivity")
-        .join(name);
-    let _ = fs::remove_dir_all(&dir);
-    fs::create_dir_all(&dir).unwrap();
-    dir
-}
-
 fn run(out: &Path, system: &[&str]) {
     let mut args = vec!["run", "--t-end", "20", "--quiet", "--force", "--out"];
     args.push(out.to_str().unwrap());
     args.extend_from_slice(system);
-    let result = Command::new(env!("CARGO_BIN_EXE_clump"))
-        .args(&args)
-        .output()
-        .expect("clump runs");
-    assert!(
-        result.status.success(),
-        "{}",
-        String::from_utf8_lossy(&result.stderr)
-    );
+    let result = clump(&args);
+    assert!(result.status.success(), "{}", stderr(&result));
 }
 
 /// The rows of a CSV file as fields, exactly as written (header first).
@@ -51,7 +38,7 @@ fn fields(path: &Path) -> Vec<Vec<String>> {
 
 #[test]
 fn a_granular_gas_run_writes_every_cluster_definition_at_the_sample_times() {
-    let out = scratch("ggm-run");
+    let out = scratch_dir("ggm-run");
     run(
         &out,
         &[
@@ -76,7 +63,7 @@ fn a_granular_gas_run_writes_every_cluster_definition_at_the_sample_times() {
     let last = clusters.last().unwrap();
     assert!(last[2..].iter().any(|v| *v != last[1]));
 
-    let bam = scratch("bam-run");
+    let bam = scratch_dir("bam-run");
     run(
         &bam,
         &[
@@ -145,7 +132,7 @@ fn analyze_args(dir: &Path) -> AnalyzeArgs {
 
 #[test]
 fn analyze_reports_zeta_for_every_cluster_definition() {
-    let dir = scratch("synthetic");
+    let dir = scratch_dir("synthetic");
     write_synthetic(&dir, 4, true);
     let report = run_analyze(&analyze_args(&dir)).unwrap();
     let json: serde_json::Value =
@@ -189,7 +176,7 @@ fn analyze_reports_zeta_for_every_cluster_definition() {
 
 #[test]
 fn without_clusters_csv_the_report_is_unchanged() {
-    let dir = scratch("no-clusters");
+    let dir = scratch_dir("no-clusters");
     write_synthetic(&dir, 3, false);
     run_analyze(&analyze_args(&dir)).unwrap();
     let json: serde_json::Value =
@@ -201,7 +188,7 @@ fn without_clusters_csv_the_report_is_unchanged() {
 
 #[test]
 fn a_clusters_csv_at_other_times_is_refused_with_its_name() {
-    let dir = scratch("bad-times");
+    let dir = scratch_dir("bad-times");
     write_synthetic(&dir, 2, true);
     let path = dir.join("run-001/clusters.csv");
     let text = fs::read_to_string(&path)
@@ -215,58 +202,31 @@ fn a_clusters_csv_at_other_times_is_refused_with_its_name() {
 
 #[test]
 fn a_resumed_run_continues_clusters_csv_byte_for_byte() {
-    let system = [
-        "--model",
-        "ggm",
-        "--dim",
-        "2",
-        "--phi",
-        "0.3",
-        "--n",
-        "20000",
-        "--e",
-        "0.8",
-        "--t-end",
-        "100",
-        "--quiet",
-        "--checkpoint-every",
-        "1e9",
-    ];
     let spawn = |out: &Path| {
-        Command::new(env!("CARGO_BIN_EXE_clump"))
+        command()
             .args(["run", "--force", "--out", out.to_str().unwrap()])
-            .args(system)
+            .args(LONG_GGM)
+            .args(["--quiet", "--checkpoint-every", "1e9"])
             .stdout(Stdio::null())
             .stderr(Stdio::piped())
             .spawn()
             .expect("clump starts")
     };
-    let reference = scratch("resume-ref");
+    let reference = scratch_dir("resume-ref");
     assert!(spawn(&reference).wait().unwrap().success());
-    let out = scratch("resume");
-    let child = spawn(&out);
-    std::thread::sleep(Duration::from_millis(300));
-    let killed = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(killed.success());
+    let out = scratch_dir("resume");
+    let mut child = spawn(&out);
+    let series = out.join("timeseries.csv");
+    signal_once_written(&mut child, &series, Duration::from_millis(300), "TERM");
     let stopped = child.wait_with_output().unwrap();
     assert_eq!(
         stopped.status.code(),
         Some(130),
         "the run should have been stopped by SIGTERM: {}",
-        String::from_utf8_lossy(&stopped.stderr)
+        stderr(&stopped)
     );
-    let resumed = Command::new(env!("CARGO_BIN_EXE_clump"))
-        .args(["run", "--quiet", "--resume", out.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        resumed.status.success(),
-        "{}",
-        String::from_utf8_lossy(&resumed.stderr)
-    );
+    let resumed = clump(&["run", "--quiet", "--resume", out.to_str().unwrap()]);
+    assert!(resumed.status.success(), "{}", stderr(&resumed));
     for file in ["timeseries.csv", "clusters.csv"] {
         assert!(
             fs::read(out.join(file)).unwrap() == fs::read(reference.join(file)).unwrap(),

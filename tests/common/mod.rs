@@ -1,0 +1,95 @@
+//! Helpers shared by the integration tests (`mod common;` in each test file that needs them).
+//! Each test binary uses only some of them.
+#![allow(dead_code)]
+
+use std::ffi::OsStr;
+use std::path::{Path, PathBuf};
+use std::process::{Child, Command, Output};
+use std::time::{Duration, Instant};
+
+/// A 2D granular gas that runs for a second or more: long enough to be stopped part way.
+pub const LONG_GGM: &[&str] = &[
+    "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "20000", "--e", "0.8", "--t-end", "100",
+];
+
+/// The `clump` binary built for these tests, as a command to add arguments to.
+pub fn command() -> Command {
+    Command::new(env!("CARGO_BIN_EXE_clump"))
+}
+
+/// Runs `clump ARGS` to completion.
+pub fn clump<S: AsRef<OsStr>>(args: &[S]) -> Output {
+    clump_env(args, &[])
+}
+
+/// Runs `clump ARGS` to completion with extra environment variables.
+pub fn clump_env<S: AsRef<OsStr>>(args: &[S], env: &[(&str, &str)]) -> Output {
+    command()
+        .args(args)
+        .envs(env.iter().copied())
+        .output()
+        .expect("clump runs")
+}
+
+/// A path for one test's outputs under the target's temporary folder, one folder per test
+/// binary, with nothing there (a folder or file left by an earlier run is removed).
+pub fn scratch(name: &str) -> PathBuf {
+    let path = Path::new(env!("CARGO_TARGET_TMPDIR"))
+        .join(env!("CARGO_CRATE_NAME"))
+        .join(name);
+    let _ = std::fs::remove_dir_all(&path);
+    let _ = std::fs::remove_file(&path);
+    std::fs::create_dir_all(path.parent().unwrap()).unwrap();
+    path
+}
+
+/// [`scratch`], created as an empty folder.
+pub fn scratch_dir(name: &str) -> PathBuf {
+    let dir = scratch(name);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+pub fn stderr(output: &Output) -> String {
+    String::from_utf8_lossy(&output.stderr).into_owned()
+}
+
+/// Sends signal `name` (`"INT"`, `"TERM"`, `"KILL"`) to a running child through kill(1).
+pub fn signal(child: &Child, name: &str) {
+    let status = Command::new("kill")
+        .args([&format!("-{name}"), &child.id().to_string()])
+        .status()
+        .expect("kill runs");
+    assert!(status.success(), "kill -{name} failed");
+}
+
+/// Waits until `child` has created `path` (its run is under way: the signal handler is
+/// installed before the time series is created), then `after` more, then sends signal `name`.
+pub fn signal_once_written(child: &mut Child, path: &Path, after: Duration, name: &str) {
+    let started = Instant::now();
+    while !path.exists() {
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before {} appeared",
+            path.display()
+        );
+        assert!(
+            started.elapsed() < Duration::from_secs(60),
+            "{} never appeared",
+            path.display()
+        );
+        std::thread::sleep(Duration::from_millis(5));
+    }
+    std::thread::sleep(after);
+    signal(child, name);
+}
+
+/// An sRGB channel value as linear intensity.
+pub fn linear(c: u8) -> f64 {
+    let c = c as f64 / 255.0;
+    if c <= 0.04045 {
+        c / 12.92
+    } else {
+        ((c + 0.055) / 1.055).powf(2.4)
+    }
+}
