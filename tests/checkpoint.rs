@@ -1,25 +1,21 @@
 //! Checkpoints: a run killed at any instant, or stopped by a signal, continues from its last
 //! checkpoint and produces the same time series, byte for byte, as the run that never stopped.
 
-use std::path::{Path, PathBuf};
-use std::process::{Child, Command, Stdio};
+mod common;
+
+use std::path::Path;
+use std::process::{Child, Stdio};
 use std::time::{Duration, Instant};
 
-const GGM: &[&str] = &[
-    "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "20000", "--e", "0.8", "--t-end", "100",
-];
+use common::{LONG_GGM, command, scratch, signal_once_written, stderr};
+
+const GGM: &[&str] = LONG_GGM;
 const BAM: &[&str] = &[
     "--model", "bam", "--dim", "3", "--phi", "0.2", "--n", "30000", "--t-end", "1000",
 ];
 
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("clump-ckpt-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
-
 fn start(args: &[&str]) -> Child {
-    Command::new(env!("CARGO_BIN_EXE_clump"))
+    command()
         .args(args)
         .stdout(Stdio::null())
         .stderr(Stdio::piped())
@@ -56,18 +52,20 @@ fn wait_for_checkpoint(child: &mut Child, out: &Path, extra: Duration) -> bool {
     child.try_wait().unwrap().is_none()
 }
 
+/// `clump run --resume OUT`, checkpointing at every look at the clock.
+fn resume_args(out: &Path) -> [&str; 6] {
+    [
+        "run",
+        "--quiet",
+        "--checkpoint-every",
+        "0",
+        "--resume",
+        out.to_str().unwrap(),
+    ]
+}
+
 fn resume(out: &Path) -> std::process::Output {
-    Command::new(env!("CARGO_BIN_EXE_clump"))
-        .args([
-            "run",
-            "--quiet",
-            "--checkpoint-every",
-            "0",
-            "--resume",
-            out.to_str().unwrap(),
-        ])
-        .output()
-        .unwrap()
+    start(&resume_args(out)).wait_with_output().unwrap()
 }
 
 #[test]
@@ -85,25 +83,10 @@ fn a_killed_run_resumes_to_the_same_bytes() {
             child.kill().unwrap();
             child.wait().unwrap();
             kills += 1;
-            child = Command::new(env!("CARGO_BIN_EXE_clump"))
-                .args([
-                    "run",
-                    "--quiet",
-                    "--checkpoint-every",
-                    "0",
-                    "--resume",
-                    out.to_str().unwrap(),
-                ])
-                .stderr(Stdio::piped())
-                .spawn()
-                .unwrap();
+            child = start(&resume_args(&out));
         }
         let finished = child.wait_with_output().unwrap();
-        assert!(
-            finished.status.success(),
-            "{name}: {}",
-            String::from_utf8_lossy(&finished.stderr)
-        );
+        assert!(finished.status.success(), "{name}: {}", stderr(&finished));
         assert!(
             kills > 0,
             "{name}: the run ended before it could be killed; make it longer"
@@ -116,33 +99,50 @@ fn a_killed_run_resumes_to_the_same_bytes() {
     }
 }
 
+/// Stops a run with signal `name` (as `kill -NAME`) once it is under way, and checks what a
+/// user meets: exit status 130, a message naming the command that resumes, the rows so far
+/// flushed whole, and a resume that ends with the time series of the run never stopped.
+fn a_signal_stops_the_run_cleanly(name: &str) {
+    let reference = uninterrupted(GGM, &format!("{name}-ref"));
+    let out = scratch(&format!("{name}-stopped"));
+    let mut child = start(&run_args(GGM, &out, &["--checkpoint-every", "1e9"]));
+    // Not before the handler is installed: the signal would kill the process outright.
+    let series = out.join("timeseries.csv");
+    signal_once_written(&mut child, &series, Duration::from_millis(200), name);
+    let output = child.wait_with_output().unwrap();
+    let message = stderr(&output);
+    if output.status.success() {
+        panic!("the run finished before SIG{name} arrived; make it longer");
+    }
+    assert_eq!(output.status.code(), Some(130), "SIG{name}: {message}");
+    let resume_command = format!("clump run --resume {}", out.display());
+    assert!(
+        message.contains("interrupted at t = ") && message.contains(&resume_command),
+        "SIG{name}: the message should say how to resume: {message}"
+    );
+    assert!(!message.contains("panicked"), "{message}");
+    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
+    assert!(summary.contains("interrupted"), "{summary}");
+    assert!(out.join("checkpoint.bin").is_file());
+    // Flushed: whole rows, each as the uninterrupted run wrote it.
+    let so_far = std::fs::read(out.join("timeseries.csv")).unwrap();
+    assert!(so_far.ends_with(b"\n") && reference.starts_with(&so_far));
+    let finished = resume(&out);
+    assert!(finished.status.success(), "{}", stderr(&finished));
+    assert!(
+        std::fs::read(out.join("timeseries.csv")).unwrap() == reference,
+        "SIG{name}: the resumed time series differs from the uninterrupted one"
+    );
+}
+
 #[test]
 fn sigterm_stops_cleanly_with_a_checkpoint_and_a_message() {
-    let reference = uninterrupted(GGM, "term-ref");
-    let out = scratch("term");
-    let child = start(&run_args(GGM, &out, &["--checkpoint-every", "1e9"]));
-    std::thread::sleep(Duration::from_millis(300));
-    let status = Command::new("kill")
-        .args(["-TERM", &child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    let output = child.wait_with_output().unwrap();
-    let stderr = String::from_utf8_lossy(&output.stderr);
-    if output.status.success() {
-        panic!("the run finished before SIGTERM arrived; make it longer");
-    }
-    assert_eq!(output.status.code(), Some(130), "{stderr}");
-    assert!(stderr.contains("--resume"), "{stderr}");
-    let summary = std::fs::read_to_string(out.join("summary.json")).unwrap();
-    assert!(summary.contains("interrupted"));
-    let finished = resume(&out);
-    assert!(
-        finished.status.success(),
-        "{}",
-        String::from_utf8_lossy(&finished.stderr)
-    );
-    assert!(std::fs::read(out.join("timeseries.csv")).unwrap() == reference);
+    a_signal_stops_the_run_cleanly("TERM");
+}
+
+#[test]
+fn sigint_stops_cleanly_with_a_checkpoint_and_a_message() {
+    a_signal_stops_the_run_cleanly("INT");
 }
 
 #[test]
