@@ -1,22 +1,12 @@
 //! `clump run --runs K [--run-offset J]`: ensembles of independent seeds.
 
+mod common;
+
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Output, Stdio};
+use std::time::Duration;
 
-fn clump(args: &[&str]) -> Output {
-    Command::new(env!("CARGO_BIN_EXE_clump"))
-        .args(args)
-        .output()
-        .expect("clump runs")
-}
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = Path::new(env!("CARGO_TARGET_TMPDIR"))
-        .join("ensemble")
-        .join(name);
-    let _ = std::fs::remove_dir_all(&dir);
-    dir
-}
+use common::{LONG_GGM, clump, command, scratch, signal_once_written, stderr};
 
 /// A small 2D aggregation run (seed 7 unless `extra` gives one) that merges most of its
 /// particles.
@@ -151,4 +141,59 @@ fn occupied_runs_and_bad_counts_are_refused() {
         let output = run(&scratch("bad"), bad);
         assert_eq!(output.status.code(), Some(2), "{bad:?}");
     }
+}
+
+#[test]
+fn a_member_resumed_by_hand_keeps_its_run_index() {
+    let long_run = |seed: &'static str, out: &Path, extra: &[&'static str]| {
+        let mut args = vec![
+            "run",
+            "--quiet",
+            "--checkpoint-every",
+            "1e9",
+            "--seed",
+            seed,
+        ];
+        args.extend_from_slice(LONG_GGM);
+        args.extend_from_slice(extra);
+        let mut args: Vec<String> = args.into_iter().map(String::from).collect();
+        args.extend(["--out".into(), out.to_str().unwrap().into()]);
+        args
+    };
+    let single = scratch("resume-single");
+    ok(&clump(&long_run("11", &single, &[])));
+
+    // Member 4 of an ensemble (seed 7 + 4), stopped by SIGTERM part way.
+    let dir = scratch("resume-member");
+    let mut child = command()
+        .args(long_run("7", &dir, &["--runs", "1", "--run-offset", "4"]))
+        .stdout(Stdio::null())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let member = dir.join("run-004");
+    let series = member.join("timeseries.csv");
+    signal_once_written(&mut child, &series, Duration::from_millis(200), "TERM");
+    let stopped = child.wait_with_output().unwrap();
+    if stopped.status.success() {
+        // Finished before the signal: resume from its last checkpoint as if it had been
+        // killed just after it, before writing its summary.
+        std::fs::remove_file(member.join("summary.json")).unwrap();
+    } else {
+        assert_eq!(stopped.status.code(), Some(130), "{}", stderr(&stopped));
+        assert_eq!(summary(&member)["stopped_early"], "interrupted");
+    }
+    ok(&clump(&[
+        "run",
+        "--quiet",
+        "--resume",
+        member.to_str().unwrap(),
+    ]));
+    let s = summary(&member);
+    assert_eq!(s["run_index"], 4, "{s}");
+    assert_eq!(s["seed"], 11);
+    assert_eq!(
+        bytes(member.join("timeseries.csv")),
+        bytes(single.join("timeseries.csv"))
+    );
 }

@@ -111,6 +111,8 @@ struct Progress {
     /// Length of clusters.csv (granular gas only, else 0), kept like `csv_bytes`.
     clusters_bytes: u64,
     wall_seconds: f64,
+    /// The run's index in its ensemble, so that a member resumed by hand keeps it.
+    run_index: Option<u64>,
 }
 
 /// A checkpoint's content. The plan goes as a tuple: the binary format has no `flatten`.
@@ -323,6 +325,7 @@ pub fn run_plan_with(plan: &RunPlan, out: &Path, options: RunOptions) -> anyhow:
         csv_bytes: 0,
         clusters_bytes: 0,
         wall_seconds: 0.0,
+        run_index: options.run_index,
     };
     drive(plan, out, sim, progress, (writer, clusters), options)
 }
@@ -331,6 +334,10 @@ pub fn run_plan_with(plan: &RunPlan, out: &Path, options: RunOptions) -> anyhow:
 /// it would have without the interruption.
 pub fn resume(dir: &Path, options: RunOptions) -> anyhow::Result<Summary> {
     let (plan, sim, progress) = load_checkpoint(dir)?;
+    let options = RunOptions {
+        run_index: options.run_index.or(progress.run_index),
+        ..options
+    };
     let writer = TimeseriesWriter::resume(&dir.join("timeseries.csv"), progress.csv_bytes)
         .map_err(|e| {
             usage(format!(
@@ -477,6 +484,7 @@ pub fn write_resumable(dir: &Path, handover: &Handover) -> anyhow::Result<()> {
         csv_bytes,
         clusters_bytes,
         wall_seconds: h.wall_seconds,
+        run_index: None,
     };
     // Last, and atomically: a folder without its checkpoint is never taken for a resumable one.
     save_checkpoint(&plan, dir, h.sim, progress)
