@@ -130,7 +130,7 @@ impl<const D: usize> InsertionGrid<D> {
             side: box_len / cells_per_side as f64,
             box_len,
             start: vec![0; cells + 1],
-            sorted: Vec::with_capacity(capacity),
+            sorted: Vec::new(),
             cell: Vec::with_capacity(capacity),
             recent: Vec::new(),
             head: vec![NONE; cells],
