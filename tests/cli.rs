@@ -334,14 +334,17 @@ fn presets_run_and_bad_presets_are_refused() {
 }
 
 /// A collapse that the guard was told not to catch (--tc 0) stops with a message, keeping the
-/// output written so far, instead of looping for ever.
+/// output written so far, instead of looping for ever. Whether a collapse ends in a round-off
+/// cycle at one instant or resolves into touching spheres moving together depends on the order
+/// of simultaneous events; this 2D gas cycles (at t ≈ 1–6 for seeds 1–3), where a 1D ring of
+/// the same e resolves its collapses.
 #[test]
 fn an_uncaught_inelastic_collapse_stops_with_a_message() {
     let out = scratch("collapse");
     let result = run_into(
         &out,
         &[
-            "--model", "ggm", "--dim", "1", "--phi", "0.5", "--n", "200", "--e", "0.3", "--tc", "0",
+            "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "500", "--e", "0.3", "--tc", "0",
         ][..],
     );
     let stderr = String::from_utf8_lossy(&result.stderr);

@@ -68,8 +68,9 @@ fn the_simulation_runs_on_while_nobody_takes_frames_and_the_newest_one_wins() {
     let first = wait_frame(&mut worker, Duration::from_secs(20), |f| {
         f.counters.collisions > 0
     });
-    // A consumer that does not look for half a second holds nothing up.
-    std::thread::sleep(Duration::from_millis(500));
+    // A consumer that does not look for three seconds holds nothing up (the time leaves room
+    // for a debug build on a loaded machine, where 500 ms made only a few hundred collisions).
+    std::thread::sleep(Duration::from_secs(3));
     assert!(worker.send(SimCommand::Pause));
     let paused = wait_frame(&mut worker, Duration::from_secs(20), |f| {
         f.state == RunState::Paused
