@@ -109,6 +109,7 @@ fn args(dirs: Vec<PathBuf>, out: &Path) -> AnalyzeArgs {
         zeta_range: None,
         zeta_time: None,
         min_particles: 100.0,
+        fit_span: 10.0,
         no_plots: true,
     }
 }
@@ -547,4 +548,60 @@ fn runs_of_unequal_length_are_cut_to_the_shared_samples() {
         "{:?}",
         ens.notes
     );
+}
+
+#[test]
+fn a_crossover_in_the_mass_growth_is_left_out_of_the_zeta_range() {
+    // m = m0 + B0 t^ζ / (1 + (τ/t)²)^((ζ − ζ₁)/2): the growth exponent crosses over from ζ₁ to
+    // ζ around t = τ, so that ζ_i is not the straight line ζ(1 − m0/m) of m = m0 + B0 t^ζ
+    // until 1/m ≈ 0.05 (the dense 2D BAM, too, has a crossover that bends ζ_i against 1/m).
+    // A straight line through all of the growth misreads ζ.
+    let dir = scratch("late-crossover");
+    let (zeta, zeta1, tau) = (0.98, 0.9, 100.0);
+    let m0 = PI / 4.0;
+    let mass = move |t: f64| {
+        m0 + 0.3 * t.powf(zeta) / (1.0 + (tau / t).powi(2)).powf(0.5 * (zeta - zeta1))
+    };
+    let mut syn = bam_2d(0.5);
+    syn.mass = Box::new(mass);
+    syn.particles = Box::new(move |t| 1e5 * m0 / mass(t));
+    let dirs = write_runs(&dir, &syn, 8, 11);
+    let ens = Ensemble::load(&dirs).unwrap();
+    let auto = analyze(&ens, &AnalysisOptions::default()).unwrap().report;
+    let all = analyze(
+        &ens,
+        &AnalysisOptions {
+            zeta: RangeSelect::Value(Interval {
+                lo: auto.zeta_range.min,
+                hi: 0.5,
+            }),
+            ..AnalysisOptions::default()
+        },
+    )
+    .unwrap()
+    .report;
+    let total = (auto.zeta_err.powi(2) + auto.zeta_sys.powi(2)).sqrt();
+    eprintln!(
+        "late crossover: ζ = {:.4} ± {:.4} [{:.4}] from 1/m ≤ {:.4} (straight from {:?}); \
+         all of 1/m ≤ 0.5: {:.4} ± {:.4}",
+        auto.zeta,
+        auto.zeta_err,
+        auto.zeta_sys,
+        auto.zeta_range.max,
+        auto.zeta_range.linear_max,
+        all.zeta,
+        all.zeta_err
+    );
+    // A line through all of the growth is biased well beyond its statistical error: the
+    // situation the range choice is for.
+    assert!((all.zeta - zeta).abs() > 3.0 * all.zeta_err, "{all:?}");
+    // The automatic range starts after the crossover, and its total error (statistical and
+    // range) covers the truth.
+    assert!(auto.zeta_range.max < 0.1, "{:?}", auto.zeta_range);
+    assert!(
+        (auto.zeta - zeta).abs() < 3.0 * total,
+        "ζ = {} ± {total}",
+        auto.zeta
+    );
+    assert!(total < 0.05, "{total}");
 }

@@ -196,11 +196,11 @@ fn num(v: &serde_json::Value, key: &str) -> f64 {
     v[key].as_f64().unwrap_or_else(|| panic!("{key} in {v}"))
 }
 
-/// The automatic θᵢ and ζᵢ extrapolations of ensembles of N ≤ 10⁵ sit a little low (ζ by
-/// 1–3% in 2D, by about 1% in 1D), a systematic their statistical errors do not cover: at the
-/// paper scale θ + ζ scatters between 1.96 and 2.01 over φ. The tests allow 3σ plus that much.
-const SYSTEMATIC_2D: f64 = 0.04;
-const SYSTEMATIC_1D: f64 = 0.02;
+/// The error bar of a number from the analysis: its statistical (jackknife) and fit-range
+/// errors in quadrature, both measured from the data (see `analysis::exponents`).
+fn total(stat: f64, sys: f64) -> f64 {
+    (stat * stat + sys * sys).sqrt()
+}
 
 #[test]
 fn dense_2d_aggregation_obeys_hyperscaling() {
@@ -226,22 +226,25 @@ file = "theta_i.png"
 title = "θᵢ"
 "#;
     let r = exponents(&dir, "dense", target);
-    let (sum, err) = (
+    let (sum, stat, sys) = (
         num(&r, "hyperscaling_sum") / 2.0,
         num(&r, "hyperscaling_sum_err") / 2.0,
+        num(&r, "hyperscaling_sum_sys") / 2.0,
     );
+    let err = total(stat, sys);
     eprintln!(
-        "dense 2D BAM: θ = {:.4} ± {:.4}, ζ = {:.4} ± {:.4}, θ + ζ = {sum:.4} ± {err:.4}",
+        "dense 2D BAM: θ = {:.4} ± {:.4} [{:.4}], ζ = {:.4} ± {:.4} [{:.4}], θ + ζ = {sum:.4} ± \
+         {stat:.4} [{sys:.4}] (total ± {err:.4}, {:.1}σ from 2)",
         num(&r, "theta"),
         num(&r, "theta_err"),
+        num(&r, "theta_sys"),
         num(&r, "zeta"),
-        num(&r, "zeta_err")
+        num(&r, "zeta_err"),
+        num(&r, "zeta_sys"),
+        (sum - 2.0).abs() / err
     );
     assert!(err > 0.0 && err < 0.05, "error bar {err}");
-    assert!(
-        (sum - 2.0).abs() <= 3.0 * err + SYSTEMATIC_2D,
-        "θ + ζ = {sum} ± {err}"
-    );
+    assert!((sum - 2.0).abs() <= 3.0 * err, "θ + ζ = {sum} ± {err}");
     let png = std::fs::metadata(dir.join("out/dense/theta_i.png")).unwrap();
     assert!(png.len() > 10_000, "the figure has content");
 }
@@ -267,12 +270,17 @@ phi = 0.3
 "#;
     let r = exponents(&dir, "one", target);
     for key in ["theta", "zeta"] {
-        let (v, e) = (num(&r, key), num(&r, &format!("{key}_err")));
-        eprintln!("1D BAM: {key} = {v:.4} ± {e:.4}");
-        assert!(e > 0.0 && e < 0.03, "{key} error bar {e}");
-        assert!(
-            (v - 2.0 / 3.0).abs() <= 3.0 * e + SYSTEMATIC_1D,
-            "{key} = {v} ± {e}"
+        let (v, stat, sys) = (
+            num(&r, key),
+            num(&r, &format!("{key}_err")),
+            num(&r, &format!("{key}_sys")),
         );
+        let e = total(stat, sys);
+        eprintln!(
+            "1D BAM: {key} = {v:.4} ± {stat:.4} [{sys:.4}] (total ± {e:.4}, {:.1}σ from 2/3)",
+            (v - 2.0 / 3.0).abs() / e
+        );
+        assert!(e > 0.0 && e < 0.03, "{key} error bar {e}");
+        assert!((v - 2.0 / 3.0).abs() <= 3.0 * e, "{key} = {v} ± {e}");
     }
 }

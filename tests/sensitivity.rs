@@ -139,6 +139,7 @@ fn analyze_args(dir: &Path) -> AnalyzeArgs {
         zeta_range: None,
         zeta_time: None,
         min_particles: 100.0,
+        fit_span: 10.0,
         no_plots: true,
     }
 }

@@ -5,8 +5,8 @@ use std::path::{Path, PathBuf};
 use super::AnalysisError;
 use super::ensemble::{Ensemble, create_dir, find_runs, write_csv};
 use super::exponents::{
-    Analysis, AnalysisOptions, DEFAULT_MIN_PARTICLES, DEFAULT_WINDOW, ExponentReport, Interval,
-    RangeSelect, analyze,
+    Analysis, AnalysisOptions, DEFAULT_FIT_SPAN, DEFAULT_MIN_PARTICLES, DEFAULT_WINDOW,
+    ExponentReport, Interval, RangeSelect, analyze,
 };
 use super::plot::write_plots;
 use super::sensitivity::{cluster_sensitivity, write_sensitivity_csv};
@@ -43,6 +43,10 @@ pub struct AnalyzeArgs {
     /// Automatic fit ranges end where fewer particles (clusters) than this remain on average.
     #[arg(long, default_value_t = DEFAULT_MIN_PARTICLES, value_name = "N")]
     pub min_particles: f64,
+    /// Automatic fit ranges cover at most this factor in E (θ) or 1/m (ζ), back from where
+    /// they end: the extrapolation uses the samples nearest to E, 1/m → 0.
+    #[arg(long, default_value_t = DEFAULT_FIT_SPAN, value_name = "FACTOR")]
+    pub fit_span: f64,
     /// Write the tables and exponents.json but no PNG figures.
     #[arg(long)]
     pub no_plots: bool,
@@ -75,6 +79,7 @@ impl AnalyzeArgs {
                 ("--zeta-range", "--zeta-time"),
             )?,
             min_particles: self.min_particles,
+            fit_span: self.fit_span,
         })
     }
 }
@@ -147,8 +152,12 @@ fn print_summary(r: &ExponentReport, out: &Path) {
         r.z, r.z_err, r.zeta_from_z, r.zeta_from_z_err
     );
     println!(
-        "2 zeta + d theta = {:.4} ± {:.4} (hyperscaling: {}), CPY 2d/(d+2) = {:.4}",
-        r.hyperscaling_sum, r.hyperscaling_sum_err, r.hyperscaling_target, r.cpy
+        "2 zeta + d theta = {:.4} ± {:.4} (stat) ± {:.4} (range) (hyperscaling: {}), CPY 2d/(d+2) = {:.4}",
+        r.hyperscaling_sum,
+        r.hyperscaling_sum_err,
+        r.hyperscaling_sum_sys,
+        r.hyperscaling_target,
+        r.cpy
     );
     if let Some(s) = &r.sensitivity {
         println!("zeta by cluster definition (same fit samples as above):");

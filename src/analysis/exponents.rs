@@ -9,13 +9,25 @@
 //! θ_i linear in E there and bent above) and for the ζ fit samples with m ≥ 2 m(0) (the same
 //! "one halving/doubling" criterion for the mass). Both also need at least `min_particles`
 //! particles (clusters) on average: with fewer, the averages are dominated by a handful of
-//! clusters and finite-size effects take over. Among the candidates we take the longest run of
-//! consecutive samples on which a straight line is consistent with the data: χ²/dof, measured
-//! in the pointwise errors of the instantaneous exponent, must not exceed
-//! max(2, 2·χ²_min/dof), where χ²_min/dof is the best value over the shortest allowed ranges
-//! (two window widths). The relative part keeps the test meaningful when the pointwise errors
-//! are only roughly known (a single run). A late-time bend (finite size) or the early bend
-//! above E ≈ 0.5 makes a range fail and so ends it.
+//! clusters and finite-size effects take over (for the dense 2D BAM, ζ_i against 1/m of
+//! N = 5·10⁴ and 2·10⁵ agree down to about 100 clusters of the smaller system). The range then
+//! goes through two steps, both measured in jackknife errors over the runs:
+//!
+//! 1. [`trim_to_linear`]: from the longest run of candidates, samples are dropped at one end
+//!    at a time until a straight line describes the rest (no significant deviation of either
+//!    end's window of samples, no significant curvature). The line is the leading term of an
+//!    expansion about E, 1/m = 0, so the early end is the one cut, unless the late end is the
+//!    larger significant deviation (a late bend in a system whose particle number does not
+//!    fall, e.g. a granular gas).
+//! 2. [`choose_start`], for ζ: the expansion's higher orders are smallest nearest 1/m = 0, and
+//!    at high φ ζ_i bends up there (the bend sits at the same 1/m ≈ 0.05 for N = 5·10⁴ and
+//!    2·10⁵: it is the approach to scaling, not finite size), too little to be significant
+//!    against the noise of the late samples but enough to read ζ low by a few standard errors
+//!    from the whole straight range. The start is the one with the smallest estimated mean
+//!    squared error: statistical variance plus the squared bias estimated from the shift of
+//!    the intercept against the last factor `fit_span` in 1/m. θ keeps the whole straight range:
+//!    θ_i is linear in E down to the finite-size end in every system we ran (the intercept of
+//!    its last decade agrees with the whole range's within errors for N = 1.25·10⁴ to 2·10⁵).
 //!
 //! **Errors.** With K ≥ 2 runs every number is recomputed K times with one run left out
 //! (same fit samples each time) and its jackknife standard error
@@ -23,10 +35,13 @@
 //! fluctuations, including the strong correlations between neighbouring θ_i that share window
 //! samples, which the least-squares standard error ignores. With one run only the
 //! least-squares errors are available; they underestimate the uncertainty and the report says
-//! so. The choice of range is a separate, systematic uncertainty: `theta_sys` and `zeta_sys` are
-//! the largest shifts of the intercept when one window's worth of samples is dropped from
-//! either end of the range. They contain some statistical noise of the dropped samples too, so
-//! they are upper estimates; quote them separately from the statistical errors.
+//! so. The choice of range is a separate, systematic uncertainty, measured from the data:
+//! `zeta_sys` (automatic ζ range) is the larger shift of the intercept from the chosen range to
+//! the whole straight range and to the asymptotic range, and `theta_sys` (and `zeta_sys` of a
+//! range given by hand) the largest shift when one window's worth of samples is dropped from
+//! either end. They contain the statistical noise of the ranges compared, so they are upper
+//! estimates; the report quotes them separately, and the total error of a number is the
+//! quadrature sum of both (`hyperscaling_sum_sys` for the sum).
 use std::f64::consts::PI;
 use std::str::FromStr;
 
@@ -34,11 +49,13 @@ use serde::Serialize;
 
 use super::AnalysisError;
 use super::ensemble::Ensemble;
-use super::fit::{LineFit, fit_line, levenberg_marquardt, sliding_fits};
+use super::fit::{LineFit, fit_line, fit_parabola, levenberg_marquardt, sliding_fits};
 use super::sensitivity::Sensitivity;
 
 pub const DEFAULT_WINDOW: f64 = 1.6;
 pub const DEFAULT_MIN_PARTICLES: f64 = 100.0;
+/// Automatic fit ranges span this factor in the abscissa (E or 1/m), ending at the late end.
+pub const DEFAULT_FIT_SPAN: f64 = 10.0;
 /// Upper end of the linear θ_i(E) regime found in the paper (Sec. IV A).
 const THETA_MAX_ENERGY: f64 = 0.5;
 /// ζ candidates need the mass at least doubled, the counterpart of E ≤ E(0)/2.
@@ -46,9 +63,6 @@ const ZETA_MIN_MASS_FACTOR: f64 = 2.0;
 /// Pointwise errors of θ_i and ζ_i are floored here, so that nearly noiseless data are not cut
 /// by the window's own O(h²) bias.
 const SIGMA_FLOOR: f64 = 5e-4;
-const CHI2_ACCEPT: f64 = 2.0;
-/// Largest mean normalised residual allowed over a window's worth of samples at a range end.
-const END_ACCEPT: f64 = 2.0;
 /// The shortest fit range allowed, in window widths, and in samples at least.
 const MIN_RANGE_WINDOWS: usize = 2;
 const MIN_RANGE_POINTS: usize = 12;
@@ -104,6 +118,8 @@ pub struct AnalysisOptions {
     pub zeta: RangeSelect,
     /// Automatic ranges end where fewer particles than this remain.
     pub min_particles: f64,
+    /// Automatic ranges span at most this factor in E or 1/m, back from their late end.
+    pub fit_span: f64,
 }
 
 impl Default for AnalysisOptions {
@@ -114,6 +130,7 @@ impl Default for AnalysisOptions {
             theta: RangeSelect::Auto,
             zeta: RangeSelect::Auto,
             min_particles: DEFAULT_MIN_PARTICLES,
+            fit_span: DEFAULT_FIT_SPAN,
         }
     }
 }
@@ -132,6 +149,12 @@ pub struct FitRange {
     pub points: usize,
     /// χ²/dof of the straight line in units of the pointwise errors of the exponent.
     pub chi2_per_dof: f64,
+    /// Automatic ranges: the far end (largest E or 1/m) of the longest range on which the data
+    /// are straight, and of the last `fit_span` of it; the range chosen starts between them.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub linear_max: Option<f64>,
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub asymptotic_max: Option<f64>,
 }
 
 /// E = (θ/A)/(1 + a0 t^θ) fitted to ln E over the θ fit range.
@@ -195,6 +218,8 @@ pub struct ExponentReport {
     /// 2ζ + dθ, which hyperscaling sets to 2d.
     pub hyperscaling_sum: f64,
     pub hyperscaling_sum_err: f64,
+    /// Range systematic of the sum, √(4 ζ_sys² + d² θ_sys²) (the two ranges are chosen apart).
+    pub hyperscaling_sum_sys: f64,
     pub hyperscaling_target: f64,
     /// The CPY value 2d/(d + 2) of θ and ζ.
     pub cpy: f64,
@@ -328,6 +353,12 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
             opts.min_particles
         )));
     }
+    if opts.fit_span.is_nan() || opts.fit_span <= 1.0 {
+        return Err(AnalysisError::Input(format!(
+            "--fit-span must be a factor greater than 1, got {}",
+            opts.fit_span
+        )));
+    }
     let dimf = dim as f64;
     let k = ens.num_runs();
     let half = 0.5 * opts.window.ln();
@@ -414,6 +445,23 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
     let window_points = points_per_window(&u, half);
     let min_points = MIN_RANGE_POINTS.max(MIN_RANGE_WINDOWS * window_points);
     let inv_m: Vec<f64> = s_full.m.iter().map(|m| 1.0 / m).collect();
+    let jack_inv_m: Vec<Vec<f64>> = jack_series
+        .iter()
+        .map(|s| s.m.iter().map(|m| 1.0 / m).collect())
+        .collect();
+    let jack_theta: Vec<Points> = jack_series
+        .iter()
+        .zip(&jack_local)
+        .map(|(s, l)| Points {
+            x: &s.e,
+            y: &l.theta_i,
+        })
+        .collect();
+    let jack_zeta: Vec<Points> = jack_inv_m
+        .iter()
+        .zip(&jack_local)
+        .map(|(x, l)| Points { x, y: &l.zeta_i })
+        .collect();
 
     let theta_sel = select_range(
         &RangeSpec {
@@ -426,12 +474,14 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
                 "E ≤ {THETA_MAX_ENERGY} and n_particles ≥ {}",
                 opts.min_particles
             ),
+            towards_asymptote: false,
         },
         &s_full.t,
         &s_full.e,
         &local.theta_i,
+        &jack_theta,
         &sigma_theta,
-        (min_points, window_points),
+        (min_points, window_points, opts.fit_span),
         &mut notes,
     )?;
     let zeta_sel = select_range(
@@ -448,16 +498,18 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
                 ZETA_MIN_MASS_FACTOR * m0,
                 opts.min_particles
             ),
+            towards_asymptote: true,
         },
         &s_full.t,
         &inv_m,
         &local.zeta_i,
+        &jack_zeta,
         &sigma_zeta,
-        (min_points, window_points),
+        (min_points, window_points, opts.fit_span),
         &mut notes,
     )?;
-    let (theta_rows, theta_range) = theta_sel;
-    let (zeta_rows, zeta_range) = zeta_sel;
+    let (theta_rows, theta_range, theta_auto_sys) = theta_sel;
+    let (zeta_rows, zeta_range, zeta_auto_sys) = zeta_sel;
 
     let estimate_of = |s: &Series, l: &Local| estimate(s, l, &theta_rows, &zeta_rows);
     let estimate_of_rows = |t: &[usize], z: &[usize]| estimate(&s_full, &local, t, z);
@@ -520,6 +572,16 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
         .and_then(|f| fit_energy_free(&s_full, &theta_rows, f));
     let mass_fit = fit_mass(&s_full, &zeta_rows, m0, zeta);
 
+    let theta_sys = theta_auto_sys.unwrap_or_else(|| {
+        range_systematic(&theta_rows, window_points, |rows| {
+            estimate_of_rows(rows, &zeta_rows).map(|e| e.theta.intercept)
+        })
+    });
+    let zeta_sys = zeta_auto_sys.unwrap_or_else(|| {
+        range_systematic(&zeta_rows, window_points, |rows| {
+            estimate_of_rows(&theta_rows, rows).map(|e| e.zeta.intercept)
+        })
+    });
     let z_range = FitRange {
         variable: "m".into(),
         min: zeta_rows
@@ -545,16 +607,12 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
         error_method,
         theta,
         theta_err: errors[0],
-        theta_sys: range_systematic(&theta_rows, window_points, |rows| {
-            estimate_of_rows(rows, &zeta_rows).map(|e| e.theta.intercept)
-        }),
+        theta_sys,
         a,
         a_err: errors[1],
         zeta,
         zeta_err: errors[2],
-        zeta_sys: range_systematic(&zeta_rows, window_points, |rows| {
-            estimate_of_rows(&theta_rows, rows).map(|e| e.zeta.intercept)
-        }),
+        zeta_sys,
         zeta_slope: values[3],
         zeta_slope_err: errors[3],
         z: values[4],
@@ -564,6 +622,8 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
         zeta_from_z_err: errors[5],
         hyperscaling_sum: values[6],
         hyperscaling_sum_err: errors[6],
+        hyperscaling_sum_sys: (4.0 * zeta_sys * zeta_sys + dimf * dimf * theta_sys * theta_sys)
+            .sqrt(),
         hyperscaling_target: 2.0 * dimf,
         cpy: 2.0 * dimf / (dimf + 2.0),
         m0,
@@ -708,6 +768,9 @@ struct RangeSpec<'a> {
     select: RangeSelect,
     candidate: &'a dyn Fn(usize) -> bool,
     auto_rule: String,
+    /// Whether the automatic range moves towards the asymptote by the estimated bias
+    /// ([`choose_start`]) or keeps the whole straight range.
+    towards_asymptote: bool,
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -716,14 +779,15 @@ fn select_range(
     t: &[f64],
     x: &[f64],
     y: &[f64],
+    jack: &[Points],
     sigma: &[f64],
-    (min_points, window_points): (usize, usize),
+    (min_points, window_points, fit_span): (usize, usize, f64),
     notes: &mut Vec<String>,
-) -> Result<(Vec<usize>, FitRange), AnalysisError> {
+) -> Result<(Vec<usize>, FitRange, Option<f64>), AnalysisError> {
     let defined: Vec<usize> = (0..t.len())
         .filter(|&i| y[i].is_finite() && x[i].is_finite())
         .collect();
-    let (rows, selection) = match spec.select {
+    let (rows, selection, choice) = match spec.select {
         RangeSelect::Value(iv) | RangeSelect::Time(iv) => {
             let by_time = matches!(spec.select, RangeSelect::Time(_));
             let flag = if by_time { spec.flags.1 } else { spec.flags.0 };
@@ -744,16 +808,28 @@ fn select_range(
                     if by_time { "t" } else { spec.variable },
                 )));
             }
-            (rows, flag.to_string())
+            (rows, flag.to_string(), None)
         }
         RangeSelect::Auto => {
             let candidate: Vec<bool> = (0..t.len())
-                .map(|i| y[i].is_finite() && x[i].is_finite() && (spec.candidate)(i))
+                .map(|i| {
+                    y[i].is_finite()
+                        && x[i].is_finite()
+                        && jack
+                            .iter()
+                            .all(|p| p.y[i].is_finite() && p.x[i].is_finite())
+                        && (spec.candidate)(i)
+                })
                 .collect();
             let count = candidate.iter().filter(|&&c| c).count();
-            let Some((lo, hi, best)) =
-                longest_linear_range(x, y, sigma, &candidate, min_points, window_points)
-            else {
+            let Some((lo, hi, trim)) = trim_to_linear(
+                Points { x, y },
+                jack,
+                sigma,
+                &candidate,
+                min_points,
+                window_points,
+            ) else {
                 return Err(AnalysisError::Input(format!(
                     "only {count} consecutive samples qualify for the automatic {} fit ({}, with a \
                      complete window) but {min_points} are needed; choose the range with {} or {}, \
@@ -761,16 +837,36 @@ fn select_range(
                     spec.name, spec.auto_rule, spec.flags.0, spec.flags.1
                 )));
             };
-            if best > CHI2_ACCEPT {
+            if !trim.passes() {
                 notes.push(format!(
-                    "no range of {min_points} samples of {}_i has χ²/dof ≤ {CHI2_ACCEPT} (best \
-                     {best:.2}); the automatic {} range accepts χ²/dof up to {:.2}",
+                    "{}_i is not straight in {} over any {min_points} consecutive samples; the \
+                     automatic range is the last {min_points}, whose early end, late end and \
+                     curvature deviate by {:.1}, {:.1} and {:.1} standard errors (bound {:.2})",
                     spec.name,
-                    spec.name,
-                    2.0 * best
+                    spec.variable,
+                    trim.z_early,
+                    trim.z_late,
+                    trim.z_curvature,
+                    trim.bound
                 ));
             }
-            ((lo..=hi).collect(), "automatic".to_string())
+            let span = if spec.towards_asymptote {
+                fit_span
+            } else {
+                f64::INFINITY
+            };
+            let choice =
+                choose_start(Points { x, y }, jack, lo, hi, span, min_points).ok_or_else(|| {
+                    AnalysisError::Input(format!(
+                        "the automatic {} range has no spread in {} to fit a line",
+                        spec.name, spec.variable
+                    ))
+                })?;
+            (
+                (choice.start..=hi).collect(),
+                "automatic".to_string(),
+                spec.towards_asymptote.then_some(choice),
+            )
         }
     };
     let (min, max) = span(&rows, x);
@@ -784,8 +880,10 @@ fn select_range(
         t_max,
         points: rows.len(),
         chi2_per_dof: line_quality(x, y, sigma, &rows, 0).0,
+        linear_max: choice.map(|c| x[c.linear]),
+        asymptotic_max: choice.map(|c| x[c.asymptotic]),
     };
-    Ok((rows, range))
+    Ok((rows, range, choice.and_then(|c| c.systematic)))
 }
 
 fn span(rows: &[usize], v: &[f64]) -> (f64, f64) {
@@ -816,52 +914,251 @@ fn line_quality(x: &[f64], y: &[f64], sigma: &[f64], rows: &[usize], ends: usize
     (chi2, mean(&z[..ends]).max(mean(&z[z.len() - ends..])))
 }
 
-/// The longest run of consecutive candidate samples on which a straight line passes the tests
-/// described in the module documentation, with the best χ²/dof of the shortest ranges.
+/// The abscissa and the instantaneous exponent of one sample (the full ensemble or one
+/// leave-one-run-out sample), for the significance tests of the range choice.
+#[derive(Clone, Copy)]
+struct Points<'a> {
+    x: &'a [f64],
+    y: &'a [f64],
+}
+
+/// The mean residual of the first and of the last `w` rows about the straight line through
+/// all the rows.
+fn end_residuals(p: Points, rows: std::ops::RangeInclusive<usize>, w: usize) -> Option<(f64, f64)> {
+    let (lo, hi) = (*rows.start(), *rows.end());
+    let fit = fit_line(&p.x[lo..=hi], &p.y[lo..=hi])?;
+    let mean = |r: std::ops::RangeInclusive<usize>| {
+        let n = r.clone().count() as f64;
+        r.map(|i| p.y[i] - fit.at(p.x[i])).sum::<f64>() / n
+    };
+    Some((mean(lo..=lo + w - 1), mean(hi + 1 - w..=hi)))
+}
+
+/// The two-sided 95% quantile of Student's t with `dof` degrees of freedom (1.96 beyond 30).
+fn student_t95(dof: usize) -> f64 {
+    const T: [f64; 30] = [
+        12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160,
+        2.145, 2.131, 2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056,
+        2.052, 2.048, 2.045, 2.042,
+    ];
+    match dof {
+        0 => f64::INFINITY,
+        d if d <= 30 => T[d - 1],
+        _ => 1.96,
+    }
+}
+
+/// How the automatic range ended up: the significance of the misfits, in standard errors,
+/// and the bound they had to meet.
+#[derive(Debug, Clone, Copy)]
+struct Trim {
+    /// Mean residual of the early end's window about the line.
+    z_early: f64,
+    /// Mean residual of the late end's window.
+    z_late: f64,
+    /// Curvature of the parabola through the range.
+    z_curvature: f64,
+    bound: f64,
+}
+
+impl Trim {
+    fn passes(&self) -> bool {
+        [self.z_early, self.z_late, self.z_curvature]
+            .iter()
+            .all(|z| z.abs() <= self.bound)
+    }
+}
+
+/// The automatic fit range. It starts as the longest run of consecutive candidates (which
+/// ends where fewer than `min_particles` clusters remain: the finite-size end) and is
+/// shortened, one sample at a time, until a straight line describes it: neither end's window
+/// of samples deviates significantly from the line, and the parabola through the range has no
+/// significant curvature.
 ///
-/// Besides χ²/dof, neither end of the range may bend away: the mean normalised residual of the
-/// first and of the last window's worth of samples must stay within 2 (neighbouring θ_i share
-/// samples, so such a mean is about as noisy as one residual). Without this test a long range
-/// would absorb a few bent samples at its end into a small χ²/dof.
-fn longest_linear_range(
-    x: &[f64],
-    y: &[f64],
+/// Which end is cut follows from what the line is: θ_i = θ − A·E and ζ_i = ζ − C/m are the
+/// leading terms of expansions in E and 1/m, exact in the limit E, 1/m → 0, so higher-order
+/// terms (curvature, the crossover from the initial transient) are largest at the early,
+/// large-E or large-1/m end, and that end is cut. The late end is cut only where it is itself
+/// the larger significant deviation (a finite-size bend that the cluster count does not
+/// catch); an upturn of the late samples that stays within their own noise is the data
+/// nearest to the asymptote and is kept.
+///
+/// Every misfit is measured in its own standard error: the jackknife error over the
+/// leave-one-run-out samples (each refits its own line or parabola), which includes the
+/// correlations between neighbouring instantaneous exponents. With one run, the end
+/// deviations use the rms pointwise error over the window (a mean of one window of strongly
+/// correlated values is about as noisy as one value) and the curvature test is skipped. A
+/// misfit is significant beyond the two-sided 95% quantile of Student's t with K − 1 degrees
+/// of freedom (the jackknife error of K runs has K − 1), 2 for one run.
+fn trim_to_linear(
+    full: Points,
+    jack: &[Points],
     sigma: &[f64],
     candidate: &[bool],
     min_points: usize,
     window_points: usize,
-) -> Option<(usize, usize, f64)> {
-    let mut ranges = Vec::new();
-    let mut best_short = f64::INFINITY;
-    let mut start = 0;
-    while start < candidate.len() {
-        if !candidate[start] {
-            start += 1;
+) -> Option<(usize, usize, Trim)> {
+    // The longest block of consecutive candidates, the later one on a tie.
+    let mut block: Option<(usize, usize)> = None;
+    let mut i = 0;
+    while i < candidate.len() {
+        if !candidate[i] {
+            i += 1;
             continue;
         }
-        let mut end = start;
-        while end + 1 < candidate.len() && candidate[end + 1] {
-            end += 1;
+        let mut j = i;
+        while j + 1 < candidate.len() && candidate[j + 1] {
+            j += 1;
         }
-        for i in start..=end {
-            for j in (i + min_points - 1)..=end {
-                let rows: Vec<usize> = (i..=j).collect();
-                let (chi, end_dev) = line_quality(x, y, sigma, &rows, window_points);
-                if j + 1 - i == min_points {
-                    best_short = best_short.min(chi);
-                }
-                ranges.push((i, j, chi, end_dev));
-            }
+        if block.is_none_or(|(a, b)| j - i >= b - a) {
+            block = Some((i, j));
         }
-        start = end + 1;
+        i = j + 1;
     }
-    let threshold = CHI2_ACCEPT.max(2.0 * best_short);
-    let end_threshold = END_ACCEPT * (threshold / CHI2_ACCEPT).sqrt();
-    let best = ranges
-        .iter()
-        .filter(|r| r.2 <= threshold && r.3 <= end_threshold)
-        .max_by(|a, b| (a.1 - a.0).cmp(&(b.1 - b.0)).then(b.2.total_cmp(&a.2)))?;
-    Some((best.0, best.1, best_short))
+    let (mut lo, mut hi) = block.filter(|(a, b)| b + 1 - a >= min_points)?;
+    let w = window_points.clamp(2, min_points / 2);
+    let resampled = jack.len() >= 2;
+    let bound = if resampled {
+        student_t95(jack.len() - 1)
+    } else {
+        2.0
+    };
+    let weight: Vec<f64> = sigma.iter().map(|s| 1.0 / (s * s)).collect();
+    let parabola = |p: Points, lo: usize, hi: usize| {
+        fit_parabola(&p.x[lo..=hi], &p.y[lo..=hi], &weight[lo..=hi])
+    };
+    let curv = |p: Points, lo: usize, hi: usize| parabola(p, lo, hi).map(|f| f.curvature());
+    let measure = |lo: usize, hi: usize| -> Option<Trim> {
+        let (early, late) = end_residuals(full, lo..=hi, w)?;
+        let fit = parabola(full, lo, hi)?;
+        let c = fit.curvature();
+        let (s_early, s_late, s_curv) = if resampled {
+            let mut e = Vec::with_capacity(jack.len());
+            let mut l = Vec::with_capacity(jack.len());
+            let mut k = Vec::with_capacity(jack.len());
+            for p in jack {
+                let (a, b) = end_residuals(*p, lo..=hi, w)?;
+                e.push(a);
+                l.push(b);
+                k.push(curv(*p, lo, hi)?);
+            }
+            (
+                jackknife_error(&e),
+                jackknife_error(&l),
+                jackknife_error(&k),
+            )
+        } else {
+            let rms_sigma = |r: std::ops::RangeInclusive<usize>| rms(r.map(|i| sigma[i]));
+            // Neighbouring values share window samples: about one independent value per
+            // window, so the independent-points error is √w times too small.
+            (
+                rms_sigma(lo..=lo + w - 1),
+                rms_sigma(hi + 1 - w..=hi),
+                fit.curvature_err * (w as f64).sqrt(),
+            )
+        };
+        Some(Trim {
+            z_early: early / s_early.max(SIGMA_FLOOR),
+            z_late: late / s_late.max(SIGMA_FLOOR),
+            z_curvature: c / s_curv.max(SIGMA_FLOOR),
+            bound,
+        })
+    };
+    let last = hi;
+    while hi + 1 - lo > min_points {
+        let trim = measure(lo, hi)?;
+        if trim.passes() {
+            return Some((lo, hi, trim));
+        }
+        if trim.z_late.abs() > bound && trim.z_late.abs() >= trim.z_early.abs() {
+            hi -= 1;
+        } else {
+            lo += 1;
+        }
+    }
+    // Straight nowhere: extrapolate from the samples nearest to the asymptote.
+    let lo = last + 1 - min_points;
+    Some((lo, last, measure(lo, last)?))
+}
+
+/// Where an automatic range starts, and what the choice costs.
+#[derive(Debug, Clone, Copy)]
+struct StartChoice {
+    start: usize,
+    /// First sample of the straight range and of its last `fit_span`.
+    linear: usize,
+    asymptotic: usize,
+    /// The largest shift of the intercept between the chosen range and either of those two;
+    /// `None` where they are the same range (shorter than `fit_span`).
+    systematic: Option<f64>,
+}
+
+/// The start of the fit range within the straight range `lo..=hi`, by the smallest estimated
+/// mean squared error of the intercept.
+///
+/// The straight line is the leading term of an expansion about E, 1/m = 0, so the samples
+/// nearest to 0 extrapolate with the least bias; the ensemble's last factor `fit_span` in the
+/// abscissa (the asymptotic range, ending at the finite-size end) is taken as unbiased. Longer
+/// ranges reach back into the crossover from the initial transient: their intercept has a
+/// smaller statistical error σ(s) but may be biased, and that bias is estimated from the data
+/// as the shift D(s) of their intercept from the asymptotic range's. D(s) carries the noise of
+/// both, whose variance σ_D² is the jackknife variance of the difference (the two fits share
+/// samples and runs), so D² − σ_D² estimates the squared bias without it. The start minimises
+/// σ(s)² + max(0, D(s)² − σ_D(s)²): a curvature too small to show against the noise of the
+/// late samples keeps the long range and its small error; one that shows moves the range
+/// towards the asymptote. With one run the least-squares errors stand in for the jackknife.
+fn choose_start(
+    full: Points,
+    jack: &[Points],
+    lo: usize,
+    hi: usize,
+    fit_span: f64,
+    min_points: usize,
+) -> Option<StartChoice> {
+    let asymptotic = (lo..=hi)
+        .find(|&i| full.x[i] <= fit_span * full.x[hi])
+        .unwrap_or(hi)
+        .min((hi + 1).saturating_sub(min_points))
+        .max(lo);
+    let intercept = |p: Points, s: usize| fit_line(&p.x[s..=hi], &p.y[s..=hi]);
+    let values = |s: usize| -> Option<(f64, f64, Vec<f64>)> {
+        let fit = intercept(full, s)?;
+        let jk: Vec<f64> = jack
+            .iter()
+            .map(|p| intercept(*p, s).map(|f| f.intercept))
+            .collect::<Option<Vec<f64>>>()?;
+        let err = if jack.len() >= 2 {
+            jackknife_error(&jk)
+        } else {
+            fit.intercept_err
+        };
+        Some((fit.intercept, err, jk))
+    };
+    let (v_ref, err_ref, jk_ref) = values(asymptotic)?;
+    let mut best = (err_ref * err_ref, asymptotic, v_ref);
+    let mut all = Vec::with_capacity(asymptotic + 1 - lo);
+    for s in lo..asymptotic {
+        let (v, err, jk) = values(s)?;
+        let d = v - v_ref;
+        let var_d = if jack.len() >= 2 {
+            let diffs: Vec<f64> = jk.iter().zip(&jk_ref).map(|(a, b)| a - b).collect();
+            jackknife_error(&diffs).powi(2)
+        } else {
+            (err_ref * err_ref - err * err).max(0.0)
+        };
+        let mse = err * err + (d * d - var_d).max(0.0);
+        if mse < best.0 {
+            best = (mse, s, v);
+        }
+        all.push(v);
+    }
+    let v_lin = all.first().copied().unwrap_or(v_ref);
+    Some(StartChoice {
+        start: best.1,
+        linear: lo,
+        asymptotic,
+        systematic: (asymptotic > lo).then(|| (best.2 - v_lin).abs().max((best.2 - v_ref).abs())),
+    })
 }
 
 fn rms(v: impl Iterator<Item = f64>) -> f64 {
@@ -983,17 +1280,29 @@ mod tests {
     }
 
     #[test]
-    fn longest_linear_range_stops_at_a_bend() {
-        // A straight line that bends upward after sample 60, as finite size does to θ_i.
+    fn a_late_bend_is_trimmed_and_an_early_one_too() {
+        // θ_i = 1 − 0.5 x, bent upward at the late end (small x, samples above 80) and at the
+        // early end (large x, samples below 10), with pointwise errors 0.001 and no resampling.
         let x: Vec<f64> = (0..100).map(|i| 1.0 - i as f64 / 100.0).collect();
         let y: Vec<f64> = (0..100)
-            .map(|i| 1.0 - 0.5 * x[i] + if i > 60 { 0.01 * (i - 60) as f64 } else { 0.0 })
+            .map(|i| {
+                let late = if i > 80 { 0.02 * (i - 80) as f64 } else { 0.0 };
+                let early = if i < 10 { 0.02 * (10 - i) as f64 } else { 0.0 };
+                1.0 - 0.5 * x[i] + late + early
+            })
             .collect();
-        let sigma = vec![SIGMA_FLOOR; 100];
-        let candidate = vec![true; 100];
-        let (lo, hi, best) = longest_linear_range(&x, &y, &sigma, &candidate, 12, 6).unwrap();
-        assert_eq!(lo, 0);
-        assert!((60..=62).contains(&hi), "{hi}");
-        assert!(best < 1e-9);
+        let sigma = vec![1e-3; 100];
+        let (lo, hi, trim) =
+            trim_to_linear(Points { x: &x, y: &y }, &[], &sigma, &[true; 100], 12, 6).unwrap();
+        assert!((9..=12).contains(&lo), "{lo}");
+        assert!((78..=81).contains(&hi), "{hi}");
+        assert!(trim.passes(), "{trim:?}");
+    }
+
+    #[test]
+    fn student_t_quantiles() {
+        assert_eq!(student_t95(4), 2.776);
+        assert_eq!(student_t95(100), 1.96);
+        assert!(student_t95(0).is_infinite());
     }
 }

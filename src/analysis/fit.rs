@@ -52,6 +52,70 @@ pub fn fit_line(x: &[f64], y: &[f64]) -> Option<LineFit> {
     })
 }
 
+/// The weighted least-squares parabola y = a + b·s + c·s² through the points, in the abscissa
+/// rescaled to s ∈ [−1, 1] over the points' span (which keeps the normal equations well
+/// conditioned).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Parabola {
+    coef: [f64; 3],
+    lo: f64,
+    hi: f64,
+    /// Least-squares standard error of the curvature, from the scatter of the points about
+    /// the parabola (independent points, weights as relative inverse variances).
+    pub curvature_err: f64,
+}
+
+impl Parabola {
+    pub fn at(&self, x: f64) -> f64 {
+        let s = (2.0 * x - self.lo - self.hi) / (self.hi - self.lo);
+        self.coef[0] + s * (self.coef[1] + s * self.coef[2])
+    }
+
+    /// c: the parabola's rise at the ends of the span above the chord's midpoint, in units of y.
+    pub fn curvature(&self) -> f64 {
+        self.coef[2]
+    }
+}
+
+/// Fits a parabola with the given weights; `None` with fewer than four points or no spread
+/// in x.
+pub fn fit_parabola(x: &[f64], y: &[f64], weight: &[f64]) -> Option<Parabola> {
+    if x.len() < 4 || y.len() != x.len() || weight.len() != x.len() {
+        return None;
+    }
+    let (lo, hi) = x
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(a, b), &v| {
+            (a.min(v), b.max(v))
+        });
+    if !(hi - lo).is_finite() || hi <= lo {
+        return None;
+    }
+    let s: Vec<f64> = x.iter().map(|v| (2.0 * v - lo - hi) / (hi - lo)).collect();
+    let powers = |k: i32| s.iter().zip(weight).map(move |(v, w)| w * v.powi(k));
+    let m: Vec<Vec<f64>> = (0..3)
+        .map(|a| (0..3).map(|b| powers(a + b).sum()).collect())
+        .collect();
+    let rhs: Vec<f64> = (0..3)
+        .map(|a| dot(&powers(a).collect::<Vec<f64>>(), y))
+        .collect();
+    let c = solve(m.clone(), rhs)?;
+    let inv22 = solve(m, vec![0.0, 0.0, 1.0])?[2];
+    let chi2: f64 = s
+        .iter()
+        .zip(y)
+        .zip(weight)
+        .map(|((v, y), w)| w * (y - c[0] - v * (c[1] + v * c[2])).powi(2))
+        .sum();
+    let dof = (x.len() - 3) as f64;
+    Some(Parabola {
+        coef: [c[0], c[1], c[2]],
+        lo,
+        hi,
+        curvature_err: (chi2 / dof * inv22).sqrt(),
+    })
+}
+
 /// For each sample k, fits y against x over the samples whose window coordinate u lies within
 /// ±`half_width` of u\[k\] (u sorted ascending). Windows that stick out of the data by more than
 /// half a sample spacing give `None`: they would be one-sided and bias the slope at the ends.
@@ -190,6 +254,19 @@ fn solve(mut m: Vec<Vec<f64>>, mut b: Vec<f64>) -> Option<Vec<f64>> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn curvature_of_a_parabola_and_of_a_line() {
+        let x: Vec<f64> = (0..20).map(|i| 3.0 + 0.1 * i as f64).collect();
+        let line: Vec<f64> = x.iter().map(|v| 1.0 - 2.0 * v).collect();
+        let w: Vec<f64> = (0..20).map(|i| 1.0 + i as f64).collect();
+        assert!(fit_parabola(&x, &line, &w).unwrap().curvature().abs() < 1e-12);
+        // y = (x − 3.95)² over a half-width of 0.95: c = 0.95², whatever the weights.
+        let parabola: Vec<f64> = x.iter().map(|v| (v - 3.95).powi(2)).collect();
+        let p = fit_parabola(&x, &parabola, &w).unwrap();
+        assert!((p.curvature() - 0.95f64.powi(2)).abs() < 1e-9);
+        assert!((p.at(0.0) - 3.95f64.powi(2)).abs() < 1e-9);
+    }
 
     #[test]
     fn line_through_exact_points() {

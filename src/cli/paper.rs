@@ -163,6 +163,7 @@ fn analyse(ensemble: &Ensemble, dir: &Path) -> Result<Analysis, String> {
         zeta_range: None,
         zeta_time: None,
         min_particles: DEFAULT_MIN_PARTICLES,
+        fit_span: options.fit_span,
         no_plots: false,
     };
     run_analyze(&args).map_err(|e| e.to_string())?;
