@@ -166,9 +166,12 @@ fn analyse(ensemble: &Ensemble, dir: &Path) -> Result<Analysis, String> {
         fit_span: options.fit_span,
         no_plots: false,
     };
-    run_analyze(&args).map_err(|e| e.to_string())?;
-    // The curves behind the report, for the figures that combine several systems.
-    analyze(ensemble, &options).map_err(|e| e.to_string())
+    let report = run_analyze(&args).map_err(|e| e.to_string())?;
+    // The curves behind the report, for the figures that combine several systems; the report
+    // itself (with the granular gas's cluster sensitivity) is the one written to disk.
+    let mut analysis = analyze(ensemble, &options).map_err(|e| e.to_string())?;
+    analysis.report = report;
+    Ok(analysis)
 }
 
 /// Samples (t, y) of an ensemble-mean column with t > 0 and y > 0, for log-log plots, while
@@ -623,10 +626,12 @@ fn results_table(target: &Target, outcomes: &[Outcome]) -> String {
                 };
                 let (_, sum, sum_err, _) =
                     hyperscaling(r.dim, r.hyperscaling_sum, r.hyperscaling_sum_err);
+                let (_, _, sum_sys, _) =
+                    hyperscaling(r.dim, r.hyperscaling_sum, r.hyperscaling_sum_sys);
                 [
                     with_sys(r.theta, r.theta_err, r.theta_sys),
                     with_sys(r.zeta, r.zeta_err, r.zeta_sys),
-                    pm(sum, sum_err),
+                    with_sys(sum, sum_err, sum_sys),
                     pm(r.z, r.z_err),
                     pm(r.zeta_from_z, r.zeta_from_z_err),
                 ]
@@ -644,6 +649,61 @@ fn results_table(target: &Target, outcomes: &[Outcome]) -> String {
             opt(r.sum)
         )
         .unwrap();
+    }
+    s
+}
+
+/// ζ of each granular-gas case under the other cluster definitions, from `clusters.csv`
+/// (empty when no case has them).
+fn sensitivity_table(target: &Target, outcomes: &[Outcome]) -> String {
+    let rows: Vec<(&str, &crate::analysis::sensitivity::Sensitivity)> = target
+        .cases
+        .iter()
+        .zip(outcomes)
+        .filter_map(|(case, outcome)| {
+            let sens = outcome
+                .analysis
+                .as_ref()
+                .ok()?
+                .report
+                .sensitivity
+                .as_ref()?;
+            Some((case.label.as_str(), sens))
+        })
+        .collect();
+    let Some((_, first)) = rows.first() else {
+        return String::new();
+    };
+    let heading = |v: &crate::analysis::sensitivity::Variant| match (v.phi_c_factor, v.cell_factor)
+    {
+        (1.0, 1.0) => "own definition".to_string(),
+        (p, 1.0) => format!("φ_c × {p}"),
+        (1.0, c) => format!("cell × {c}"),
+        (p, c) => format!("φ_c × {p}, cell × {c}"),
+    };
+    let mut s = String::new();
+    let headings: Vec<String> = first.variants.iter().map(heading).collect();
+    writeln!(s, "| case | {} |", headings.join(" | ")).unwrap();
+    writeln!(s, "|---|{}", "---|".repeat(headings.len())).unwrap();
+    for (label, sens) in rows {
+        let cells: Vec<String> = sens
+            .variants
+            .iter()
+            .map(|v| match (v.zeta, &v.error) {
+                (Some(z), _) => {
+                    let zeta = pm(z, v.zeta_err.unwrap_or(f64::NAN));
+                    match (v.phi_c_factor == 1.0 && v.cell_factor == 1.0, v.shift) {
+                        (true, _) | (_, None) => zeta,
+                        (false, Some(d)) => {
+                            format!("{zeta}<br>shift {}", pm(d, v.shift_err.unwrap_or(f64::NAN)))
+                        }
+                    }
+                }
+                (None, Some(e)) => format!("no fit: {e}"),
+                (None, None) => "—".into(),
+            })
+            .collect();
+        writeln!(s, "| {label} | {} |", cells.join(" | ")).unwrap();
     }
     s
 }
@@ -733,11 +793,33 @@ fn markdown(
         s,
         "\nθ and ζ are the intercepts of linear fits θᵢ = θ − A·E and ζᵢ = ζ − C/m to the \
          instantaneous exponents of the ensemble mean (Huse's method, as in the paper), over \
-         automatically chosen linear ranges. ± is the statistical error (jackknife over the \
-         runs); [..] is the fit-range systematic (the largest shift when one window of samples \
-         is dropped at either end). z is the slope of ln v_rms against ln m over the ζ range.\n"
+         automatically chosen linear ranges (the finite-size end where fewer than 100 clusters \
+         remain; the early transient cut where it bends the line significantly; for ζ the start \
+         with the smallest estimated error, statistical plus the bias measured against the last \
+         decade in 1/m). ± is the statistical error (jackknife over the runs); [..] is the \
+         fit-range systematic measured from the data (ζ: the larger shift of the intercept to \
+         the whole straight range and to the last decade; θ: the largest shift when one window \
+         of samples is dropped at either end). Both are errors of the number: their quadrature \
+         sum is its total uncertainty. z is the slope of ln v_rms against ln m over the ζ \
+         range.\n"
     )
     .unwrap();
+    let sensitivity = sensitivity_table(target, outcomes);
+    if !sensitivity.is_empty() {
+        writeln!(s, "## Granular gas: ζ against the cluster definition\n").unwrap();
+        s.push_str(&sensitivity);
+        writeln!(
+            s,
+            "\nThe GGM mass is the mean mass of the clusters, regions denser than φ_c on a grid \
+             (README, \"Clusters of the granular gas\"). Each column refits ζ with the mass of another \
+             definition over the same samples as the run's own (so that a shift measures the \
+             definition, not a different range): φ_c × 0.8 and × 1.2, the grid cell × 0.5 and \
+             × 2. Entries are ζ, and below it the shift from the run's own definition with its \
+             jackknife error over the runs (the variants are measured on the same \
+             configurations, so the shift is better determined than ζ itself).\n"
+        )
+        .unwrap();
+    }
     writeln!(s, "## Systems and fit ranges\n").unwrap();
     s.push_str(&systems_table(target, outcomes));
     if !target.figures.is_empty() {
