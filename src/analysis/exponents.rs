@@ -36,10 +36,9 @@
 //! samples, which the least-squares standard error ignores. With one run only the
 //! least-squares errors are available; they underestimate the uncertainty and the report says
 //! so. The choice of range is a separate, systematic uncertainty, measured from the data:
-//! `zeta_sys` (automatic ζ range) is the larger shift of the intercept from the chosen range to
-//! the whole straight range and to the asymptotic range, and `theta_sys` (and `zeta_sys` of a
-//! range given by hand) the largest shift when one window's worth of samples is dropped from
-//! either end. They contain the statistical noise of the ranges compared, so they are upper
+//! `theta_sys` and `zeta_sys` are the largest shift of the intercept when one window's worth of
+//! samples is dropped from either end, and for an automatic ζ range at least the shift from
+//! the chosen range to the whole straight range and to the asymptotic range. They contain the statistical noise of the ranges compared, so they are upper
 //! estimates; the report quotes them separately, and the total error of a number is the
 //! quadrature sum of both (`hyperscaling_sum_sys` for the sum).
 use std::f64::consts::PI;
@@ -577,11 +576,12 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
             estimate_of_rows(rows, &zeta_rows).map(|e| e.theta.intercept)
         })
     });
-    let zeta_sys = zeta_auto_sys.unwrap_or_else(|| {
-        range_systematic(&zeta_rows, window_points, |rows| {
-            estimate_of_rows(&theta_rows, rows).map(|e| e.zeta.intercept)
-        })
-    });
+    // For an automatic ζ range, the larger of its shift to the straight and the asymptotic
+    // ranges and the drop-a-window shift (either can come out small by chance).
+    let zeta_sys = range_systematic(&zeta_rows, window_points, |rows| {
+        estimate_of_rows(&theta_rows, rows).map(|e| e.zeta.intercept)
+    })
+    .max(zeta_auto_sys.unwrap_or(0.0));
     let z_range = FitRange {
         variable: "m".into(),
         min: zeta_rows

@@ -797,9 +797,9 @@ fn markdown(
          remain; the early transient cut where it bends the line significantly; for ζ the start \
          with the smallest estimated error, statistical plus the bias measured against the last \
          decade in 1/m). ± is the statistical error (jackknife over the runs); [..] is the \
-         fit-range systematic measured from the data (ζ: the larger shift of the intercept to \
-         the whole straight range and to the last decade; θ: the largest shift when one window \
-         of samples is dropped at either end). Both are errors of the number: their quadrature \
+         fit-range systematic measured from the data (the largest shift of the intercept when \
+         one window of samples is dropped at either end, for ζ at least its shift to the whole \
+         straight range and to the last decade). Both are errors of the number: their quadrature \
          sum is its total uncertainty. z is the slope of ln v_rms against ln m over the ζ \
          range.\n"
     )
