@@ -13,13 +13,13 @@
 //! N = 5·10⁴ and 2·10⁵ agree down to about 100 clusters of the smaller system). The range then
 //! goes through two steps, both measured in jackknife errors over the runs:
 //!
-//! 1. [`trim_to_linear`]: from the longest run of candidates, samples are dropped at one end
+//! 1. `trim_to_linear`: from the longest run of candidates, samples are dropped at one end
 //!    at a time until a straight line describes the rest (no significant deviation of either
 //!    end's window of samples, no significant curvature). The line is the leading term of an
 //!    expansion about E, 1/m = 0, so the early end is the one cut, unless the late end is the
 //!    larger significant deviation (a late bend in a system whose particle number does not
 //!    fall, e.g. a granular gas).
-//! 2. [`choose_start`], for ζ: the expansion's higher orders are smallest nearest 1/m = 0, and
+//! 2. `choose_start`, for ζ: the expansion's higher orders are smallest nearest 1/m = 0, and
 //!    at high φ ζ_i bends up there (the bend sits at the same 1/m ≈ 0.05 for N = 5·10⁴ and
 //!    2·10⁵: it is the approach to scaling, not finite size), too little to be significant
 //!    against the noise of the late samples but enough to read ζ low by a few standard errors
