@@ -55,7 +55,10 @@ impl EventQueue {
         let first = finite.iter().copied().fold(f64::INFINITY, f64::min);
         let mean_ahead = finite.iter().map(|t| t - first).sum::<f64>() / finite.len().max(1) as f64;
         // Exponential-like spreads put about n / mean_ahead events per unit time at the front.
-        let width = EVENTS_PER_BUCKET * mean_ahead / finite.len().max(1) as f64;
+        // Nearly simultaneous events (just after a merge cascade) must not shrink the width to
+        // nothing against the absolute time: a billionth of it keeps the indices meaningful.
+        let width =
+            (EVENTS_PER_BUCKET * mean_ahead / finite.len().max(1) as f64).max(first.abs() * 1e-9);
         let inverse_width = if width > 0.0 && width.is_finite() {
             1.0 / width
         } else {
@@ -129,6 +132,13 @@ impl EventQueue {
         self.file(particle);
         if self.heap.is_empty() {
             self.fill_heap();
+        }
+        // Most events beyond one turn: the time scale has outgrown the buckets (a cooling gas,
+        // a coarsening aggregate), and every turn would rescan them all. Refit the width to the
+        // present spread; afterwards at most half lie beyond the turn (which spans at least
+        // twice their mean distance ahead), so the rebuild waits for the scale to grow again.
+        if 4 * self.in_overflow > 3 * (self.heap.len() + self.in_buckets + self.in_overflow) {
+            *self = Self::new(&self.time);
         }
     }
 
@@ -254,8 +264,10 @@ impl EventQueue {
         while k != NIL {
             let next = self.next[k as usize];
             let i = k as usize;
-            let turn = self.bucket_head.len() as u64;
-            if self.index_of(self.time[i]) < self.current.saturating_add(turn) {
+            // Without an addition to `current`, which may be saturated (u64::MAX) like the
+            // indices of the farthest events.
+            let index = self.index_of(self.time[i]);
+            if index <= self.current || index - self.current < self.bucket_head.len() as u64 {
                 self.unlink(i, Head::Overflow);
                 self.in_overflow -= 1;
                 self.file(i);
@@ -441,6 +453,49 @@ mod tests {
             }
         }
         assert!(queue.is_consistent(times.len()));
+    }
+
+    /// Delays growing a millionfold, as the free times of a coarsening aggregate do: the
+    /// calendar must follow, never leaving most events beyond its turn (where every turn would
+    /// rescan them all).
+    #[test]
+    fn the_calendar_follows_a_growing_time_scale() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        let n = 1000;
+        let mut times: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
+        let mut queue = EventQueue::new(&times);
+        let mut scale = 1.0;
+        for _ in 0..100_000 {
+            let (now, p) = queue.peek();
+            assert_eq!(now, times.iter().cloned().fold(f64::INFINITY, f64::min));
+            scale *= 1.000_14;
+            times[p] = now + scale * rng.random::<f64>();
+            queue.update(p, times[p]);
+            assert!(
+                4 * queue.in_overflow <= 3 * n,
+                "{} of {n} events overflow",
+                queue.in_overflow
+            );
+        }
+        assert!(scale > 1e6);
+        assert!(queue.is_consistent(n));
+    }
+
+    /// Two events a hair apart at a late time, then one far ahead: indices beyond u64 saturate,
+    /// and the queue must still deliver every event in order.
+    #[test]
+    fn far_events_behind_a_tiny_width_are_still_delivered() {
+        let now = 2.7e7;
+        let mut queue = EventQueue::new(&[now, now + 1e-300, f64::INFINITY]);
+        queue.update(0, now + 1e8);
+        queue.update(1, now + 2e8);
+        queue.update(2, now + 3e8);
+        assert_eq!(queue.peek(), (now + 1e8, 0));
+        queue.update(0, f64::INFINITY);
+        assert_eq!(queue.peek(), (now + 2e8, 1));
+        queue.update(1, f64::INFINITY);
+        assert_eq!(queue.peek(), (now + 3e8, 2));
+        assert!(queue.is_consistent(3));
     }
 
     #[test]
