@@ -210,20 +210,15 @@ fn draw_figure(
         FigureKind::Exponents | FigureKind::Z => phi_figure(fig, target, outcomes),
         FigureKind::EnergyFit | FigureKind::MassFit | FigureKind::VrmsMass => {
             let case = fig.cases[0];
-            let name = fig
-                .kind
-                .single_case_file()
-                .expect("single-case kinds have a file");
-            let from = outcomes[case].dir.join("analysis").join(name);
-            if outcomes[case].analysis.is_err() || !from.is_file() {
-                return Ok(Some(format!(
-                    "{}: not drawn, the analysis of '{}' failed",
-                    fig.file, target.cases[case].label
-                )));
+            match &outcomes[case].analysis {
+                Ok(a) => Some(single_case_figure(fig, a, &target.cases[case].label)),
+                Err(_) => {
+                    return Ok(Some(format!(
+                        "{}: not drawn, the analysis of '{}' failed",
+                        fig.file, target.cases[case].label
+                    )));
+                }
             }
-            std::fs::copy(&from, &path)
-                .with_context(|| format!("cannot copy {} to {}", from.display(), path.display()))?;
-            return Ok(None);
         }
     };
     match chart {
@@ -264,7 +259,8 @@ fn time_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> Option<Ch
             .series
             .push(Series::markers(case.label.clone(), data.clone(), color).sized(2));
         // Guides run through the end of the fit range if there is one, else through the
-        // sample three quarters along the run in ln t.
+        // last sample: the late times are the scaling regime the guide stands for (a granular
+        // gas still cooling homogeneously has no fit, and its early times are Haff's law).
         let (anchor, fit_start) = match &outcome.analysis {
             Ok(a) => {
                 let rows = if energy {
@@ -281,9 +277,7 @@ fn time_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> Option<Ch
                 ((a.curves.t[last], y), a.curves.t[first])
             }
             Err(_) => {
-                let (t0, t1) = (data[0].0.ln(), data[data.len() - 1].0.ln());
-                let at = (t0 + 0.75 * (t1 - t0)).exp();
-                let p = data.iter().copied().find(|p| p.0 >= at).unwrap_or(data[0]);
+                let p = data[data.len() - 1];
                 (p, p.0 / 30.0)
             }
         };
@@ -304,11 +298,11 @@ fn time_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> Option<Ch
                 _ => "",
             };
             chart.series.push(guide_line(
-                Some(format!(
-                    "{what}t^{}{p:.3} ({})",
-                    if energy { "−" } else { "" },
-                    case.label
-                )),
+                Some(if energy {
+                    format!("{what}t^(−{p:.3}) ({})", case.label)
+                } else {
+                    format!("{what}t^{p:.3} ({})", case.label)
+                }),
                 anchor,
                 sign * p,
                 (fit_start / 3.0, anchor.0 * 3.0),
@@ -336,6 +330,138 @@ fn time_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> Option<Ch
     Some(chart)
 }
 
+/// The samples of an analysis that the figures show: those where at least as many particles
+/// remain as the analysis needs (as `mean_curve`), so that the last handful of clusters does
+/// not crowd the plot.
+fn shown_rows(a: &Analysis) -> Vec<usize> {
+    (0..a.curves.t.len())
+        .filter(|&i| a.curves.n_particles[i] >= DEFAULT_MIN_PARTICLES)
+        .collect()
+}
+
+/// One case's E(t) with E = (θ/A)/(1 + a₀tᶿ) (`energy_fit`), m(t) with m = m₀ + B₀tᶻ
+/// (`mass_fit`) or v_rms against m with its power law (`vrms_mass`), under the figure's
+/// title: filled markers over the fit range, hollow ones outside it.
+fn single_case_figure(fig: &Figure, a: &Analysis, label: &str) -> Chart {
+    let (r, c) = (&a.report, &a.curves);
+    let rows = shown_rows(a);
+    let (x, y, fit_rows): (&[f64], &[f64], &[usize]) = match fig.kind {
+        FigureKind::EnergyFit => (&c.t, &c.energy, &c.theta_rows),
+        FigureKind::MassFit => (&c.t, &c.mass, &c.zeta_rows),
+        _ => (&c.mass, &c.v_rms, &c.zeta_rows),
+    };
+    let (x_label, y_label) = match fig.kind {
+        FigureKind::EnergyFit => ("t  (units of σ√(m₀/kT₀))", "E(t) / E(0)"),
+        FigureKind::MassFit => ("t  (units of σ√(m₀/kT₀))", "mean mass m  (units of σᵈ)"),
+        _ => ("mean mass m  (units of σᵈ)", "v_rms  (units of √(kT₀/m₀))"),
+    };
+    let mut chart = Chart::new(&fig.title, x_label, y_label, true);
+    chart.legend = match fig.kind {
+        FigureKind::MassFit => SeriesLabelPosition::UpperLeft,
+        _ => SeriesLabelPosition::LowerLeft,
+    };
+    let ok = |i: &usize| x[*i] > 0.0 && y[*i] > 0.0 && y[*i].is_finite();
+    let points = |fit: bool| -> Vec<(f64, f64)> {
+        rows.iter()
+            .filter(|i| ok(i) && fit_rows.contains(i) == fit)
+            .map(|&i| (x[i], y[i]))
+            .collect()
+    };
+    let what = match fig.kind {
+        FigureKind::EnergyFit => "θ",
+        _ => "ζ",
+    };
+    chart.series.push(Series {
+        label: None,
+        ..Series::markers("", points(false), PALETTE[0]).hollow(4)
+    });
+    chart.series.push(
+        Series::markers(
+            format!("{label}, ensemble mean ({what} fit range filled)"),
+            points(true),
+            PALETTE[0],
+        )
+        .sized(3),
+    );
+    let (x0, x1) = rows
+        .iter()
+        .filter(|i| ok(i))
+        .fold((f64::INFINITY, 0.0f64), |(lo, hi), &i| {
+            (lo.min(x[i]), hi.max(x[i]))
+        });
+    let end = fit_rows[fit_rows.len() - 1];
+    let (f0, f1) = (x[fit_rows[0]], x[end]);
+    let along = |f: &dyn Fn(f64) -> Option<f64>| -> Vec<(f64, f64)> {
+        (0..=200)
+            .filter_map(|k| {
+                let t = x0 * (x1 / x0).powf(k as f64 / 200.0);
+                f(t).map(|v| (t, v))
+            })
+            .collect()
+    };
+    match fig.kind {
+        FigureKind::EnergyFit => {
+            if let Some(f) = &r.energy_fit {
+                chart.series.push(Series::line(
+                    Some(format!(
+                        "E = (θ/A)/(1 + a₀tᶿ): θ = {:.3}, A = {:.3}, a₀ = {:.3}",
+                        f.theta, f.a, f.a0
+                    )),
+                    along(&|t| r.energy_curve(t)),
+                    PALETTE[1],
+                ));
+            }
+            chart.series.push(guide_line(
+                Some(format!("power law t^(−θ), θ = {:.3}", r.theta)),
+                (x[end], y[end]),
+                -r.theta,
+                (f0 / 3.0, f1 * 3.0),
+                BLACK_LINE,
+            ));
+        }
+        FigureKind::MassFit => {
+            if let Some(f) = &r.mass_fit {
+                chart.series.push(Series::line(
+                    Some(format!(
+                        "m = m₀ + B₀t^ζ: m₀ = {:.4}, ζ = {:.3}, B₀ = {:.3}",
+                        f.m0, f.zeta, f.b0
+                    )),
+                    along(&|t| r.mass_curve(t)),
+                    PALETTE[1],
+                ));
+            }
+            chart.series.push(guide_line(
+                Some(format!("power law t^ζ, ζ = {:.3}", r.zeta)),
+                (x[end], y[end]),
+                r.zeta,
+                (f0 / 3.0, f1 * 3.0),
+                BLACK_LINE,
+            ));
+        }
+        _ => {
+            chart.series.push(Series {
+                style: chart::Style::Line {
+                    width: 3,
+                    dashed: false,
+                },
+                ..Series::line(
+                    Some(format!("fit v_rms ∝ m^(−z), z = {}", pm(r.z, r.z_err))),
+                    power_law(r.v_rms_prefactor, -r.z, f0, f1),
+                    PALETTE[1],
+                )
+            });
+            chart.series.push(guide_line(
+                Some("CPY m^(−1/2)".into()),
+                (x[end], y[end]),
+                -0.5,
+                (f0 / 3.0, f1 * 3.0),
+                BLACK_LINE,
+            ));
+        }
+    }
+    chart
+}
+
 /// A dashed power law c·t^p a factor 2 below the anchor point, so that it does not hide the
 /// data it describes.
 fn guide_line(
@@ -359,8 +485,11 @@ fn instantaneous_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> 
         ("1/m  (units of σ⁻ᵈ)", "ζᵢ = d ln m / d ln t")
     };
     let mut chart = Chart::new(&fig.title, x_label, y_label, false);
-    chart.legend = SeriesLabelPosition::LowerLeft;
+    // θᵢ and ζᵢ fall with E and 1/m, so the upper right is where no data lie.
+    chart.legend = SeriesLabelPosition::UpperRight;
     let (mut x_max, mut y_core): (f64, Vec<f64>) = (0.0, Vec::new());
+    let mut x_seen = 0.0f64;
+    let mut points_x: Vec<(f64, f64)> = Vec::new();
     let mut dims = Vec::new();
     for (k, &c) in fig.cases.iter().enumerate() {
         let Ok(a) = &outcomes[c].analysis else {
@@ -391,15 +520,17 @@ fn instantaneous_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> 
         };
         let limit = if theta { 1.0 } else { 1.0 / r.m0 };
         x_max = x_max.max(limit);
+        let kept = shown_rows(a);
         let shown = |fit: bool| {
-            (0..x.len())
+            kept.iter()
+                .copied()
                 .filter(|&i| y[i].is_finite() && x[i] <= limit && rows.contains(&i) == fit)
                 .collect::<Vec<usize>>()
         };
         let outside = shown(false);
         chart.series.push(Series {
             label: None,
-            ..Series::markers("", outside.iter().map(|&i| (x[i], y[i])).collect(), color).hollow(2)
+            ..Series::markers("", outside.iter().map(|&i| (x[i], y[i])).collect(), color).hollow(4)
         });
         let inside = shown(true);
         chart.series.push(
@@ -442,30 +573,43 @@ fn instantaneous_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> 
         );
         y_core.extend(inside.iter().map(|&i| y[i]));
         y_core.extend([asymptote - asymptote_err, asymptote + asymptote_err]);
+        x_seen = x_seen.max(x_hi);
+        points_x.extend(outside.iter().chain(&inside).map(|&i| (x[i], y[i])));
     }
     if y_core.is_empty() {
         return None;
     }
     dims.dedup();
-    if let [d] = dims[..] {
-        let v = cpy(d);
-        y_core.push(v);
-        chart.series.push(
-            Series::line(
-                Some(format!("CPY 2d/(d+2) = {v:.3}")),
-                vec![(0.0, v), (x_max, v)],
-                BLACK_LINE,
-            )
-            .dashed(),
-        );
-    }
+    let level = match dims[..] {
+        [d] => Some(cpy(d)),
+        _ => None,
+    };
+    y_core.extend(level);
     // The range follows the fit samples and asymptotes; late-time scatter outside it (finite
     // size) would squash the linear part the figure is about.
     let lo = y_core.iter().copied().fold(f64::INFINITY, f64::min);
     let hi = y_core.iter().copied().fold(f64::NEG_INFINITY, f64::max);
     let pad = 0.5 * (hi - lo).max(0.02);
-    chart.x_range = Some((0.0, x_max * 1.02));
-    chart.y_range = Some((lo - pad, hi + pad));
+    let (y_lo, y_hi) = (lo - pad, hi + pad);
+    // The x axis ends just past the last sample that falls inside the y range (early times,
+    // where θᵢ or ζᵢ is still small, lie below it), never before the end of a fit range.
+    let x_end = points_x
+        .iter()
+        .filter(|&&(_, y)| y >= y_lo && y <= y_hi)
+        .fold(x_seen, |m, &(x, _)| m.max(x));
+    let x_end = (x_end * 1.08).min(x_max * 1.02);
+    if let Some(v) = level {
+        chart.series.push(
+            Series::line(
+                Some(format!("CPY 2d/(d+2) = {v:.3}")),
+                vec![(0.0, v), (x_end, v)],
+                BLACK_LINE,
+            )
+            .dashed(),
+        );
+    }
+    chart.x_range = Some((0.0, x_end));
+    chart.y_range = Some((y_lo, y_hi));
     Some(chart)
 }
 
@@ -561,6 +705,26 @@ fn phi_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> Option<Cha
         .dashed(),
     );
     chart.x_range = Some((0.0, phi_max * 1.08));
+    // Room above the data for the legend (upper right), which would otherwise hide the
+    // highest points at large φ.
+    let (lo, hi) = chart
+        .series
+        .iter()
+        .filter(|s| s.sets_range)
+        .flat_map(|s| {
+            let err = s.y_err.clone().unwrap_or_default();
+            s.points.iter().enumerate().map(move |(k, p)| {
+                let e = err.get(k).copied().filter(|e| e.is_finite()).unwrap_or(0.0);
+                (p.1 - e, p.1 + e)
+            })
+        })
+        .filter(|(a, b)| a.is_finite() && b.is_finite())
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), (a, b)| {
+            (lo.min(a), hi.max(b))
+        });
+    let span = (hi - lo).max(1e-3);
+    let entries = chart.series.iter().filter(|s| s.label.is_some()).count() as f64;
+    chart.y_range = Some((lo - 0.06 * span, hi + span * (0.1 + 0.07 * entries)));
     Some(chart)
 }
 
@@ -727,7 +891,7 @@ fn systems_table(target: &Target, outcomes: &[Outcome]) -> String {
             Ok(a) => {
                 let f = |r: &crate::analysis::exponents::FitRange| {
                     format!(
-                        "{:.3}–{:.3} ({:.3e}–{:.3e})",
+                        "{:.3e}–{:.3e} ({:.3e}–{:.3e})",
                         r.min, r.max, r.t_min, r.t_max
                     )
                 };

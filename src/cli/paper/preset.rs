@@ -158,14 +158,9 @@ pub enum FigureKind {
 }
 
 impl FigureKind {
-    /// Kinds that show one case, copied from that case's `clump analyze` figures.
-    pub fn single_case_file(self) -> Option<&'static str> {
-        match self {
-            Self::EnergyFit => Some("energy.png"),
-            Self::MassFit => Some("mass.png"),
-            Self::VrmsMass => Some("vrms_mass.png"),
-            _ => None,
-        }
+    /// Kinds that show one case (its fits, drawn under the figure's own title).
+    pub fn single_case(self) -> bool {
+        matches!(self, Self::EnergyFit | Self::MassFit | Self::VrmsMass)
     }
 }
 
@@ -468,7 +463,7 @@ impl TargetFile {
             if shown.is_empty() {
                 return Err(at("cases is empty; list at least one case label".into()));
             }
-            if fig.kind.single_case_file().is_some() && shown.len() != 1 {
+            if fig.kind.single_case() && shown.len() != 1 {
                 return Err(at(format!(
                     "kind = \"{:?}\" shows one case; give cases = [\"<label>\"] with exactly one label",
                     fig.kind
