@@ -90,14 +90,6 @@ impl EventQueue {
         queue
     }
 
-    pub fn len(&self) -> usize {
-        self.time.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.time.is_empty()
-    }
-
     /// The earliest event: (time, particle); infinite time if nothing will happen.
     #[inline]
     pub fn peek(&self) -> (f64, usize) {
