@@ -11,29 +11,29 @@ use std::path::Path;
 use common::{clump, clump_env, linear, scratch, stderr};
 use image::RgbaImage;
 
+/// The smallest system worth rendering: ten spheres at t = 0.
+const TINY_RENDER: &[&str] = &[
+    "render", "--model", "bam", "--dim", "2", "--phi", "0.1", "--n", "10", "--at", "0",
+];
+
 /// Whether this machine can render at all; without an adapter `clump render` must say so in
 /// one sentence with exit status 1, which is checked here instead.
 fn have_adapter() -> bool {
     let out = scratch("probe.png");
-    let o = clump(&[
-        "render",
-        "--model",
-        "bam",
-        "--dim",
-        "2",
-        "--phi",
-        "0.1",
-        "--n",
-        "10",
-        "--at",
-        "0",
-        "--width",
-        "8",
-        "--height",
-        "8",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = clump(
+        &[
+            TINY_RENDER,
+            &[
+                "--width",
+                "8",
+                "--height",
+                "8",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
     if o.status.success() {
         return true;
     }
@@ -113,25 +113,20 @@ fn a_2d_picture_has_its_size_and_covers_phi_of_the_box() {
         "covered {fraction}, expected {expected}, φ = {phi}"
     );
     // Bigger than any device draws: refused before simulating, naming the flags.
-    let o = clump(&[
-        "render",
-        "--model",
-        "bam",
-        "--dim",
-        "2",
-        "--phi",
-        "0.1",
-        "--n",
-        "10",
-        "--at",
-        "0",
-        "--width",
-        "16384",
-        "--supersample",
-        "8",
-        "--out",
-        out.to_str().unwrap(),
-    ]);
+    let o = clump(
+        &[
+            TINY_RENDER,
+            &[
+                "--width",
+                "16384",
+                "--supersample",
+                "8",
+                "--out",
+                out.to_str().unwrap(),
+            ],
+        ]
+        .concat(),
+    );
     assert_eq!(o.status.code(), Some(2), "{}", stderr(&o));
     assert!(stderr(&o).contains("--supersample"), "{}", stderr(&o));
 }

@@ -46,6 +46,12 @@ fn wait_frame(worker: &mut Worker, timeout: Duration, done: impl Fn(&Frame) -> b
     }
 }
 
+/// Runs the worker until the simulation pauses itself at time `t`.
+fn run_until_paused_at(worker: &mut Worker, t: f64, timeout: Duration) {
+    worker.send(SimCommand::PauseAt(Some(t)));
+    wait_frame(worker, timeout, |f| f.state == RunState::Paused);
+}
+
 #[test]
 fn the_publisher_never_waits_for_a_consumer_that_does_not_take() {
     let (mut publisher, mut subscriber) = triple_buffer();
@@ -128,10 +134,7 @@ fn commands_arrive_in_order() {
 #[test]
 fn samples_follow_the_log_schedule_of_clump_run() {
     let mut worker = Worker::spawn(gas(1000, 4), WorkerOptions::default()).unwrap();
-    worker.send(SimCommand::PauseAt(Some(1.0)));
-    wait_frame(&mut worker, Duration::from_secs(30), |f| {
-        f.state == RunState::Paused
-    });
+    run_until_paused_at(&mut worker, 1.0, Duration::from_secs(30));
     let scheduled: Vec<f64> = worker
         .reports()
         .filter_map(|r| match r {
@@ -210,10 +213,7 @@ fn wait_exported(worker: &Worker) -> PathBuf {
 fn export_and_resume(name: &str, config: SimConfig, paused: bool) {
     let mut worker = Worker::spawn(config.clone(), WorkerOptions::default()).unwrap();
     if paused {
-        worker.send(SimCommand::PauseAt(Some(1.0)));
-        wait_frame(&mut worker, Duration::from_secs(60), |f| {
-            f.state == RunState::Paused
-        });
+        run_until_paused_at(&mut worker, 1.0, Duration::from_secs(60));
     } else {
         wait_frame(&mut worker, Duration::from_secs(60), |f| {
             f.snapshot.time > 0.5
@@ -381,10 +381,7 @@ fn a_checkpoint_export_never_overwrites_a_folder() {
 #[test]
 fn the_time_series_export_has_the_columns_of_clump_run() {
     let mut worker = Worker::spawn(gas(500, 9), WorkerOptions::default()).unwrap();
-    worker.send(SimCommand::PauseAt(Some(0.1)));
-    wait_frame(&mut worker, Duration::from_secs(30), |f| {
-        f.state == RunState::Paused
-    });
+    run_until_paused_at(&mut worker, 0.1, Duration::from_secs(30));
     let mut history = clump::explorer::series::History::default();
     for report in worker.reports() {
         if let Report::Sample { row, scheduled, .. } = report {
@@ -410,10 +407,7 @@ fn the_time_series_export_has_the_columns_of_clump_run() {
 fn space_time_rows_are_evenly_spaced_in_simulated_time() {
     let config = system(Model::Ggm, 1, 0.3, 2000, 3);
     let mut worker = Worker::spawn(config, WorkerOptions::default()).unwrap();
-    worker.send(SimCommand::PauseAt(Some(20.0)));
-    wait_frame(&mut worker, Duration::from_secs(60), |f| {
-        f.state == RunState::Paused
-    });
+    run_until_paused_at(&mut worker, 20.0, Duration::from_secs(60));
     let rows: Vec<(u64, f64, f64)> = worker
         .reports()
         .filter_map(|r| match r {
