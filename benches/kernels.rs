@@ -3,10 +3,14 @@
 //! standard systems, and the cell neighbourhood. `cargo bench --bench kernels`.
 //! Whole-engine throughput is `clump bench`.
 
+use clump::observe::ClusterDefinition;
+use clump::observe::clusters::{find_clusters, unit_diameter_volume};
+use clump::observe::sensitivity::ClusterRow;
 use clump::sim::cells::Grid;
 use clump::sim::collide::{bounce, contact_time_before, merge};
 use clump::sim::queue::EventQueue;
 use clump::sim::vector::Vector;
+use clump::snapshot::Snapshot;
 use divan::counter::ItemsCount;
 use divan::{Bencher, black_box};
 use rand::{RngExt as _, SeedableRng as _};
@@ -112,3 +116,50 @@ fn cell_neighbourhood(bencher: Bencher) {
             .fold(0, u32::wrapping_add)
     });
 }
+
+/// A granular gas's snapshot at N = 10⁵, φ = 0.3: at the paper's thresholds about half its
+/// cells are dense.
+fn gas_snapshot(dim: usize) -> Snapshot {
+    let n = 100_000;
+    let box_len = (n as f64 * unit_diameter_volume(dim) / 0.3).powf(1.0 / dim as f64);
+    let mut rng = rng();
+    let mut positions: Vec<[f32; 3]> = (0..n)
+        .map(|_| {
+            std::array::from_fn(|axis| {
+                if axis < dim {
+                    rng.random_range(0.0..box_len as f32)
+                } else {
+                    0.0
+                }
+            })
+        })
+        .collect();
+    // In the order of the engine's unit cells, as its periodic re-sorting keeps particles.
+    positions.sort_by_key(|p| (p[2] as u32, p[1] as u32, p[0] as u32));
+    Snapshot {
+        dim,
+        box_len,
+        positions,
+        velocities: vec![[0.0; 3]; n],
+        diameters: vec![1.0; n],
+        masses: vec![1.0; n],
+        ..Default::default()
+    }
+}
+
+/// The mean cluster mass of a sample's `timeseries.csv` row (on the simulation thread).
+#[divan::bench(args = [2, 3])]
+fn cluster_search(bencher: Bencher, dim: usize) {
+    let snapshot = gas_snapshot(dim);
+    let definition = ClusterDefinition::paper(dim);
+    bencher.bench(|| find_clusters(&snapshot, definition.phi_c, definition.cell));
+}
+
+/// The four variants of a sample's `clusters.csv` row (on the explorer's side thread).
+#[divan::bench(args = [2, 3])]
+fn cluster_row(bencher: Bencher, dim: usize) {
+    let snapshot = gas_snapshot(dim);
+    let definition = ClusterDefinition::paper(dim);
+    bencher.bench(|| ClusterRow::measure(&snapshot, &definition, 0.0));
+}
+

@@ -234,13 +234,19 @@ struct Session {
     spacetime: Option<SpacetimeClock>,
 }
 
-/// Scheduled granular-gas samples waiting for their clusters.csv row at most: a bound on the
-/// snapshots held when the measuring thread falls behind (the simulation then waits for it).
-const CLUSTER_QUEUE: usize = 4;
+/// Memory the snapshots waiting for their clusters.csv row may hold when the measuring thread
+/// falls behind (the simulation then waits for it). The early log-spaced samples come faster
+/// than a row is measured at 10⁵ particles and more; later ones far slower, so the backlog
+/// drains.
+const CLUSTER_QUEUE_BYTES: usize = 64 << 20;
 
-/// The rows of clusters.csv, measured on a thread of their own: the four cluster searches of a
-/// row cost five times what the time-series row does (150 ms for 100,000 discs), which the
-/// simulation thread should not pay for an export that may never come.
+/// What a queued snapshot holds per particle: position, diameter and mass (no velocity).
+const CLUSTER_JOB_BYTES_PER_PARTICLE: usize = 20;
+
+/// The rows of clusters.csv, measured on a thread of their own: the four variants of a row
+/// cost six times the time-series row's search (27 ms against 4.4 ms for 100,000 discs,
+/// `cargo bench --bench kernels -- cluster`), which the simulation thread should not pay for
+/// an export that may never come.
 struct ClusterLog {
     jobs: mpsc::SyncSender<(Snapshot, f64)>,
     results: Receiver<ClusterRow>,
@@ -250,8 +256,9 @@ struct ClusterLog {
 
 impl ClusterLog {
     /// The thread ends once the log is dropped, after the search in progress.
-    fn spawn(clusters: ClusterDefinition) -> std::io::Result<Self> {
-        let (jobs, queue) = mpsc::sync_channel::<(Snapshot, f64)>(CLUSTER_QUEUE);
+    fn spawn(clusters: ClusterDefinition, particles: usize) -> std::io::Result<Self> {
+        let capacity = CLUSTER_QUEUE_BYTES / (particles.max(1) * CLUSTER_JOB_BYTES_PER_PARTICLE);
+        let (jobs, queue) = mpsc::sync_channel::<(Snapshot, f64)>(capacity.max(1));
         let (done, results) = mpsc::channel();
         std::thread::Builder::new()
             .name("clump clusters".into())
@@ -271,9 +278,13 @@ impl ClusterLog {
         })
     }
 
-    /// Queues the row of a sample (waiting if [`CLUSTER_QUEUE`] are queued already).
+    /// Queues the row of a sample (waiting while [`CLUSTER_QUEUE_BYTES`] are queued already).
     fn push(&mut self, snapshot: Snapshot, mean_mass: f64) {
-        if self.jobs.send((snapshot, mean_mass)).is_ok() {
+        let job = Snapshot {
+            velocities: Vec::new(),
+            ..snapshot
+        };
+        if self.jobs.send((job, mean_mass)).is_ok() {
             self.sent += 1;
         }
         self.rows.extend(self.results.try_iter());
@@ -501,7 +512,9 @@ impl Looper {
                     rows: Vec::new(),
                     // Without the thread an export says that clusters.csv is incomplete.
                     cluster_log: (config.model == Model::Ggm)
-                        .then(|| ClusterLog::spawn(ClusterDefinition::paper(config.dim)).ok())
+                        .then(|| {
+                            ClusterLog::spawn(ClusterDefinition::paper(config.dim), config.n).ok()
+                        })
                         .flatten(),
                     busy: Duration::ZERO,
                 });

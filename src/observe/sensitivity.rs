@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::ClusterDefinition;
-use super::clusters::find_clusters;
+use super::clusters::{DensityGrid, find_clusters};
 use crate::snapshot::Snapshot;
 
 /// File name of the variants' time series in a run directory.
@@ -44,11 +44,18 @@ impl ClusterRow {
     /// definition as already measured for `timeseries.csv` on the same snapshot, taken over
     /// rather than searched for twice.
     pub fn measure(snapshot: &Snapshot, base: &ClusterDefinition, mean_mass: f64) -> Self {
+        // Variants on the same cell share one density grid.
+        let base_grid = DensityGrid::new(snapshot, base.cell);
         let [phi_c_low, phi_c_high, cell_half, cell_double] =
             [&VARIANTS[1], &VARIANTS[2], &VARIANTS[3], &VARIANTS[4]].map(
                 |&(_, phi_factor, cell_factor)| {
-                    find_clusters(snapshot, base.phi_c * phi_factor, base.cell * cell_factor)
-                        .mean_mass
+                    let phi_c = base.phi_c * phi_factor;
+                    let stats = if cell_factor == 1.0 {
+                        base_grid.clusters(snapshot, phi_c)
+                    } else {
+                        find_clusters(snapshot, phi_c, base.cell * cell_factor)
+                    };
+                    stats.mean_mass
                 },
             );
         Self {
