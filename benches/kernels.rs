@@ -162,4 +162,3 @@ fn cluster_row(bencher: Bencher, dim: usize) {
     let definition = ClusterDefinition::paper(dim);
     bencher.bench(|| ClusterRow::measure(&snapshot, &definition, 0.0));
 }
-

@@ -355,6 +355,39 @@ fn spacetime_rows_show_exact_rod_coverage() {
 }
 
 #[test]
+fn a_pixel_shared_by_two_rods_takes_the_colour_of_their_mean() {
+    // 10 px per unit: rods [1.0, 1.52] (mass 0.2) and [1.52, 2.0] (mass 0.8) meet inside
+    // pixel 15, which they share 0.2 : 0.8 px; its value is 0.2·0.2 + 0.8·0.8 = 0.68.
+    let row = snapshot(
+        1,
+        10.0,
+        &[([1.26, 0.0, 0.0], 0.52, 0.2), ([1.76, 0.0, 0.0], 0.48, 0.8)],
+    );
+    let rows = [row];
+    let image = spacetime(&rows, &plain_view(), 100).unwrap();
+    assert_close(rgb(&image, 12, 0), viridis(0.2), 1, "left rod");
+    assert_close(rgb(&image, 17, 0), viridis(0.8), 1, "right rod");
+    assert_close(rgb(&image, 15, 0), viridis(0.68), 1, "shared pixel");
+    // On a logarithmic scale the mean is of log10: 10^(0.2·log 0.2 + 0.8·log 0.8) ≈ 0.606.
+    let log = View {
+        coloring: Coloring {
+            log_scale: true,
+            range: ColorRange::Fixed { min: 0.1, max: 1.0 },
+            ..plain_view().coloring
+        },
+        ..plain_view()
+    };
+    let image = spacetime(&rows, &log, 100).unwrap();
+    let mean_log = 0.2 * 0.2f64.log10() + 0.8 * 0.8f64.log10();
+    assert_close(
+        rgb(&image, 15, 0),
+        viridis(mean_log + 1.0),
+        1,
+        "shared pixel, log scale",
+    );
+}
+
+#[test]
 fn bad_input_is_an_error_not_a_panic() {
     let Some(mut gpu) = headless() else { return };
     let good = snapshot(2, 10.0, &[([1.0, 1.0, 0.0], 1.0, 1.0)]);

@@ -22,7 +22,8 @@ use super::series::{
 use super::worker::{Command, Frame, Report, RunState, Speed};
 use crate::cli::ModelArgs;
 use crate::io::preset::{self, Preset, PresetColor};
-use crate::render::{ColorBy, ColorRange, ColorScale, Coloring, Palette, View};
+use crate::render::spacetime::RodRow;
+use crate::render::{Camera2d, ColorBy, ColorRange, ColorScale, Coloring, Palette, View};
 use crate::sim::{Model, SimConfig, VelocityDistribution};
 
 /// Curve colours, distinct from the particle palettes' greens and purples so that the smoke
@@ -38,6 +39,10 @@ const GUIDE_DECADES: f64 = 1.5;
 const STRIP_HEIGHT: f32 = 48.0;
 /// Rows kept in a 1D space-time diagram.
 const SPACETIME_ROWS: usize = 360;
+/// Pixels across a space-time row, whatever the window's size: rows come before the first
+/// layout (a fast run may end within it) and must survive a resize; the texture is scaled to
+/// the scene.
+const SPACETIME_WIDTH: u32 = 1024;
 
 /// What the window must do on the panels' behalf.
 #[derive(Clone, Debug, PartialEq)]
@@ -155,15 +160,48 @@ type Validated = Result<SimConfig, (String, Option<Field>)>;
 /// bottom. The rows are evenly spaced in simulated time, `dt` apart, so that the time axis is
 /// linear: when the worker doubles its spacing the rows off the new spacing are dropped, and a
 /// row that does not follow the last by `dt` (a finer spacing, a gap) starts the diagram afresh.
+struct SpacetimeRow {
+    t: f64,
+    rods: RodRow,
+    /// The row's pixels as last coloured, with the scale used.
+    coloured: Option<(ColorScale, Vec<u8>)>,
+}
+
 struct Spacetime {
-    width: u32,
-    rows: std::collections::VecDeque<(f64, Vec<u8>)>,
+    rows: std::collections::VecDeque<SpacetimeRow>,
     /// Simulated time between consecutive rows.
     dt: f64,
     /// The view the rows were drawn with; a change starts the diagram afresh.
     view: Option<View>,
     texture: Option<egui::TextureHandle>,
     dirty: bool,
+}
+
+impl Spacetime {
+    /// The diagram's pixels, four bytes each, row after row. One automatic range spans all the
+    /// rows shown, so that a colour means one value throughout; rows coloured on another
+    /// range are coloured again.
+    fn pixels(&mut self) -> Option<Vec<u8>> {
+        let view = self.view.as_ref()?;
+        let scale = view.coloring.scale(
+            self.rows
+                .iter()
+                .flat_map(|row| row.rods.extent.iter().flatten()),
+        );
+        let mut pixels = Vec::with_capacity(SPACETIME_WIDTH as usize * self.rows.len() * 4);
+        for row in &mut self.rows {
+            if row.coloured.as_ref().is_none_or(|(used, _)| *used != scale) {
+                let rgba = row
+                    .rods
+                    .colour(&scale, view.coloring.palette, view.background);
+                row.coloured = Some((scale, rgba));
+            }
+            if let Some((_, rgba)) = &row.coloured {
+                pixels.extend_from_slice(rgba);
+            }
+        }
+        Some(pixels)
+    }
 }
 
 /// Everything the user sees and edits.
@@ -256,7 +294,6 @@ impl Panels {
             histogram: None,
             picked: None,
             spacetime: Spacetime {
-                width: 0,
                 rows: Default::default(),
                 dt: 0.0,
                 view: None,
@@ -379,31 +416,34 @@ impl Panels {
 
     /// Adds the row of `snapshot`, taken at time `t` on a spacing of `dt`.
     fn add_spacetime_row(&mut self, t: f64, dt: f64, snapshot: &crate::snapshot::Snapshot) {
-        let Some(rect) = self.scene_rect else { return };
-        let width = (rect.width().round() as u32).max(8);
         let view = View {
             colorbar: false,
             ..self.view()
         };
         let st = &mut self.spacetime;
-        if st.width != width || st.view.as_ref() != Some(&view) {
+        if st.view.as_ref() != Some(&view) {
             st.rows.clear();
-            st.width = width;
             st.view = Some(view.clone());
         }
         if dt > st.dt {
             // A coarser spacing (dt is doubled): keep the rows on it. Row times are dyadic
             // multiples of dt, so the test is exact.
-            st.rows.retain(|(time, _)| (time / dt).fract() == 0.0);
+            st.rows.retain(|row| (row.t / dt).fract() == 0.0);
         }
-        if st.rows.back().is_some_and(|(last, _)| t - last != dt) {
+        if st.rows.back().is_some_and(|last| t - last.t != dt) {
             st.rows.clear();
         }
         st.dt = dt;
-        // One snapshot makes one row; the diagram is the rows stacked.
-        match crate::render::spacetime::spacetime(std::slice::from_ref(snapshot), &view, width) {
-            Ok(image) => {
-                self.spacetime.rows.push_back((t, image.into_raw()));
+        let camera = view
+            .camera2d
+            .unwrap_or_else(|| Camera2d::whole_box(snapshot.box_len));
+        match RodRow::new(snapshot, &view.coloring, camera, SPACETIME_WIDTH) {
+            Ok(rods) => {
+                self.spacetime.rows.push_back(SpacetimeRow {
+                    t,
+                    rods,
+                    coloured: None,
+                });
                 while self.spacetime.rows.len() > SPACETIME_ROWS {
                     self.spacetime.rows.pop_front();
                 }
@@ -1080,19 +1120,16 @@ impl Panels {
             return;
         }
         if st.dirty {
-            let width = st.width as usize;
-            let mut pixels = Vec::with_capacity(width * st.rows.len() * 4);
-            for (_, row) in &st.rows {
-                pixels.extend_from_slice(row);
-            }
+            let Some(pixels) = st.pixels() else { return };
+            let width = SPACETIME_WIDTH as usize;
             let image = egui::ColorImage::from_rgba_unmultiplied([width, st.rows.len()], &pixels);
             match &mut st.texture {
-                Some(t) => t.set(image, egui::TextureOptions::NEAREST),
+                Some(t) => t.set(image, egui::TextureOptions::LINEAR),
                 None => {
                     st.texture = Some(ui.ctx().load_texture(
                         "spacetime",
                         image,
-                        egui::TextureOptions::NEAREST,
+                        egui::TextureOptions::LINEAR,
                     ))
                 }
             }
@@ -1104,12 +1141,12 @@ impl Panels {
         let target = Rect::from_min_size(area.min, Vec2::new(area.width(), height));
         let uv = Rect::from_min_max(Pos2::ZERO, Pos2::new(1.0, 1.0));
         painter.image(texture.id(), target, uv, Color32::WHITE);
-        if let (Some((t0, _)), Some((t1, _))) = (st.rows.front(), st.rows.back()) {
+        if let (Some(first), Some(last)) = (st.rows.front(), st.rows.back()) {
             axis_label(
                 painter,
                 target.left_top() + Vec2::new(4.0, 2.0),
                 egui::Align2::LEFT_TOP,
-                format!("t = {}", format_time(*t0)),
+                format!("t = {}", format_time(first.t)),
             );
             axis_label(
                 painter,
@@ -1117,7 +1154,7 @@ impl Panels {
                 egui::Align2::LEFT_BOTTOM,
                 format!(
                     "t = {} ↓ time, linear: one row per Δt = {}",
-                    format_time(*t1),
+                    format_time(last.t),
                     format_time(st.dt)
                 ),
             );
@@ -1460,7 +1497,7 @@ mod tests {
     }
 
     fn spacetime_times(p: &Panels) -> Vec<f64> {
-        p.spacetime.rows.iter().map(|(t, _)| *t).collect()
+        p.spacetime.rows.iter().map(|row| row.t).collect()
     }
 
     #[test]
@@ -1516,6 +1553,56 @@ mod tests {
         assert_eq!(
             times.last(),
             Some(&((8 + 2 * SPACETIME_ROWS) as f64 * 2.0 * dt0))
+        );
+    }
+
+    #[test]
+    fn a_value_keeps_its_colour_down_the_space_time_diagram() {
+        let preset = Preset::load("ggm-1d").unwrap();
+        let config = preset.config().unwrap();
+        let mut p = Panels::new(&preset, config.clone(), true, Speed::FlatOut);
+        pass(&egui::Context::default(), &mut p, vec![]);
+        p.coloring = Coloring {
+            by: ColorBy::Mass,
+            range: ColorRange::Auto,
+            log_scale: false,
+            ..p.coloring
+        };
+        p.on_report(Report::Started {
+            run: 0,
+            config: config.clone(),
+        });
+        let l = config.box_len;
+        let dt = super::super::worker::SPACETIME_DT0;
+        // The first row holds masses 1 and 2; the second also a mass of 5, which widens the
+        // range: the first row's rods must then be coloured as the second's.
+        let mut wider = rods(dt, l);
+        wider.positions.push([l as f32 * 0.75, 0.0, 0.0]);
+        wider.velocities.push([0.0; 3]);
+        wider.diameters.push(1.0);
+        wider.masses.push(5.0);
+        for (index, snapshot) in [rods(0.0, l), wider].into_iter().enumerate() {
+            p.on_report(Report::SpacetimeRow {
+                run: 0,
+                index: index as u64,
+                dt,
+                snapshot,
+            });
+            p.spacetime.pixels().unwrap();
+        }
+        let pixels = p.spacetime.pixels().unwrap();
+        let width = SPACETIME_WIDTH as usize;
+        let pixel = |row: usize, x: f64| {
+            let column = (x / l * width as f64) as usize;
+            &pixels[4 * (row * width + column)..][..4]
+        };
+        for x in [1.0, l / 2.0] {
+            assert_eq!(pixel(0, x), pixel(1, x), "the rod at {x}");
+        }
+        assert_ne!(
+            pixel(0, 1.0),
+            pixel(0, l / 2.0),
+            "masses 1 and 2 told apart"
         );
     }
 

@@ -1,9 +1,10 @@
 //! Space-time diagrams of 1D systems, rasterised exactly on the CPU: position across, time down,
-//! one row per snapshot, each rod covering its pixels in proportion to the length inside them.
+//! one row per snapshot, each rod covering its pixels in proportion to the length inside them,
+//! each pixel coloured by the length-weighted mean of the quantity over the rods in it.
 
 use image::{Rgba, RgbaImage};
 
-use super::color::{linear_to_srgb, srgb_to_linear};
+use super::color::{ColorScale, Coloring, Palette, linear_to_srgb, srgb_to_linear};
 use super::colorbar::{self, Font};
 use super::{Camera2d, RenderError, View, validate};
 use crate::snapshot::Snapshot;
@@ -53,55 +54,24 @@ pub fn spacetime(
         ));
     }
 
-    let values: Vec<Vec<f32>> = snapshots.iter().map(|s| view.coloring.values(s)).collect();
-    let scale = view.coloring.scale(values.iter().flatten());
     let panel_width = if view.colorbar {
         colorbar::panel_width(height).filter(|&w| 3 * w <= width)
     } else {
         None
     };
     let diagram_width = width - panel_width.unwrap_or(0);
-
-    let box_len = first.box_len;
-    let x0 = (camera.center[0] - camera.half_size[0]) as f64;
-    let x1 = (camera.center[0] + camera.half_size[0]) as f64;
-    let pixel = (x1 - x0) / diagram_width as f64;
-    let bg = view.background.map(srgb_to_linear);
+    let rows: Vec<RodRow> = snapshots
+        .iter()
+        .map(|s| RodRow::new(s, &view.coloring, camera, diagram_width))
+        .collect::<Result<_, _>>()?;
+    let scale = view
+        .coloring
+        .scale(rows.iter().flat_map(|r| r.extent.iter().flatten()));
     let mut image = RgbaImage::new(width, height);
-    let mut light = vec![[0f32; 4]; diagram_width as usize];
-    for (row, (snapshot, values)) in snapshots.iter().zip(&values).enumerate() {
-        light.fill([0.0; 4]);
-        for ((p, &sigma), &value) in snapshot
-            .positions
-            .iter()
-            .zip(&snapshot.diameters)
-            .zip(values)
-        {
-            let colour = view
-                .coloring
-                .palette
-                .eval(scale.fraction(value as f64))
-                .map(srgb_to_linear);
-            let centre = (p[0] as f64).rem_euclid(box_len);
-            let half = sigma.abs() as f64 / 2.0;
-            // The rod and its periodic images, cut to the box (the picture) and to the crop.
-            for shift in [-box_len, 0.0, box_len] {
-                let a = (centre - half + shift).max(0.0).max(x0);
-                let b = (centre + half + shift).min(box_len).min(x1);
-                if a < b {
-                    cover(&mut light, (a - x0) / pixel, (b - x0) / pixel, colour);
-                }
-            }
-        }
-        for (x, l) in light.iter().enumerate() {
-            // Touching rods can share a pixel; never let their coverage add past one.
-            let (norm, rest) = if l[3] > 1.0 {
-                (1.0 / l[3], 0.0)
-            } else {
-                (1.0, 1.0 - l[3])
-            };
-            let c = |k: usize| linear_to_srgb(l[k] * norm + bg[k] * rest);
-            image.put_pixel(x as u32, row as u32, Rgba([c(0), c(1), c(2), 255]));
+    for (y, row) in rows.iter().enumerate() {
+        let pixels = row.colour(&scale, view.coloring.palette, view.background);
+        for (x, rgba) in pixels.chunks_exact(4).enumerate() {
+            image.put_pixel(x as u32, y as u32, Rgba(rgba.try_into().unwrap()));
         }
     }
     if let Some(pw) = panel_width {
@@ -120,15 +90,110 @@ pub fn spacetime(
     Ok(image)
 }
 
-/// Adds `colour` (linear) weighted by the overlap of `[a, b)` (in pixels) with each pixel.
-fn cover(light: &mut [[f32; 4]], a: f64, b: f64, colour: [f32; 3]) {
-    let first = a.floor().max(0.0) as usize;
-    let last = (b.ceil() as usize).min(light.len());
-    for (j, l) in light.iter_mut().enumerate().take(last).skip(first) {
-        let overlap = (b.min(j as f64 + 1.0) - a.max(j as f64)).max(0.0) as f32;
-        for k in 0..3 {
-            l[k] += overlap * colour[k];
+/// One row of a space-time diagram before it is coloured: per pixel, the length of rod inside
+/// it and the mean over that length of the colouring quantity (of its log10 on a logarithmic
+/// scale), so that the row can be coloured again when the range changes, as it does in the
+/// explorer while rows arrive. To first order in the spread of values within a pixel, the
+/// colour of the mean is the mean of the rods' colours.
+#[derive(Clone, Debug)]
+pub struct RodRow {
+    coverage: Vec<f32>,
+    mean: Vec<f32>,
+    log: bool,
+    /// The least and greatest value among the row's rods that the scale can show.
+    pub extent: Option<[f32; 2]>,
+}
+
+impl RodRow {
+    /// The row of `snapshot` (1D) over the `x` extent of `camera`, `width` pixels wide.
+    pub fn new(
+        snapshot: &Snapshot,
+        coloring: &Coloring,
+        camera: Camera2d,
+        width: u32,
+    ) -> Result<Self, RenderError> {
+        validate(snapshot)?;
+        let values = coloring.values(snapshot);
+        let log = coloring.log_scale;
+        let shown = |v: f32| v.is_finite() && (!log || v > 0.0);
+        let extent = values
+            .iter()
+            .filter(|&&v| shown(v))
+            .fold(None, |e: Option<[f32; 2]>, &v| {
+                Some(e.map_or([v, v], |[lo, hi]| [lo.min(v), hi.max(v)]))
+            });
+        let mut row = Self {
+            coverage: vec![0.0; width as usize],
+            mean: vec![0.0; width as usize],
+            log,
+            extent,
+        };
+        let box_len = snapshot.box_len;
+        let x0 = (camera.center[0] - camera.half_size[0]) as f64;
+        let x1 = (camera.center[0] + camera.half_size[0]) as f64;
+        let pixel = (x1 - x0) / width as f64;
+        for ((p, &sigma), &value) in snapshot
+            .positions
+            .iter()
+            .zip(&snapshot.diameters)
+            .zip(&values)
+        {
+            if !shown(value) {
+                continue;
+            }
+            let value = if log { value.log10() } else { value };
+            let centre = (p[0] as f64).rem_euclid(box_len);
+            let half = sigma.abs() as f64 / 2.0;
+            // The rod and its periodic images, cut to the box (the picture) and to the crop.
+            for shift in [-box_len, 0.0, box_len] {
+                let a = (centre - half + shift).max(0.0).max(x0);
+                let b = (centre + half + shift).min(box_len).min(x1);
+                if a < b {
+                    row.cover((a - x0) / pixel, (b - x0) / pixel, value);
+                }
+            }
         }
-        l[3] += overlap;
+        for (m, &c) in row.mean.iter_mut().zip(&row.coverage) {
+            if c > 0.0 {
+                *m /= c;
+            }
+        }
+        Ok(row)
+    }
+
+    /// Adds `value` weighted by the overlap of `[a, b)` (in pixels) with each pixel.
+    fn cover(&mut self, a: f64, b: f64, value: f32) {
+        let first = a.floor().max(0.0) as usize;
+        let last = (b.ceil() as usize).min(self.coverage.len());
+        for j in first..last {
+            let overlap = (b.min(j as f64 + 1.0) - a.max(j as f64)).max(0.0) as f32;
+            self.coverage[j] += overlap;
+            self.mean[j] += overlap * value;
+        }
+    }
+
+    /// The row as sRGB bytes, four per pixel, coloured on `scale` over `background`.
+    pub fn colour(&self, scale: &ColorScale, palette: Palette, background: [u8; 3]) -> Vec<u8> {
+        let bg = background.map(srgb_to_linear);
+        let mut pixels = Vec::with_capacity(4 * self.coverage.len());
+        for (&coverage, &mean) in self.coverage.iter().zip(&self.mean) {
+            // Touching rods can share a pixel; never let their coverage add past one.
+            let covered = coverage.min(1.0);
+            let colour = if covered > 0.0 {
+                let value = if self.log {
+                    10f64.powf(mean as f64)
+                } else {
+                    mean as f64
+                };
+                palette.eval(scale.fraction(value)).map(srgb_to_linear)
+            } else {
+                bg
+            };
+            pixels.extend(
+                (0..3).map(|k| linear_to_srgb(colour[k] * covered + bg[k] * (1.0 - covered))),
+            );
+            pixels.push(255);
+        }
+        pixels
     }
 }
