@@ -17,7 +17,8 @@ pub struct BenchArgs {
     /// Run only the systems whose name contains this text
     #[arg(long)]
     pub only: Option<String>,
-    /// Timed collisions per particle
+    /// Timed collisions per particle (at least 10⁶ collisions in all, so that small systems are
+    /// timed long enough to mean something)
     #[arg(long, default_value_t = 10.0)]
     pub collisions_per_particle: f64,
 }
@@ -33,7 +34,9 @@ struct System {
     t_end: Option<f64>,
 }
 
-const SYSTEMS: [System; 7] = [
+/// The speed issue's systems, with the size scaling of the 3D elastic gas at φ = 0.3 (N = 4000
+/// to 10⁶, the sizes of Smallenburg's published scaling).
+const SYSTEMS: [System; 10] = [
     System {
         name: "3d-elastic-phi0.3",
         model: Model::Ggm,
@@ -80,6 +83,33 @@ const SYSTEMS: [System; 7] = [
         t_end: None,
     },
     System {
+        name: "3d-4k-elastic-phi0.3",
+        model: Model::Ggm,
+        dim: 3,
+        phi: 0.3,
+        n: 4_000,
+        e: 1.0,
+        t_end: None,
+    },
+    System {
+        name: "3d-32k-elastic-phi0.3",
+        model: Model::Ggm,
+        dim: 3,
+        phi: 0.3,
+        n: 32_000,
+        e: 1.0,
+        t_end: None,
+    },
+    System {
+        name: "3d-256k-elastic-phi0.3",
+        model: Model::Ggm,
+        dim: 3,
+        phi: 0.3,
+        n: 256_000,
+        e: 1.0,
+        t_end: None,
+    },
+    System {
         name: "3d-1M-elastic-phi0.3",
         model: Model::Ggm,
         dim: 3,
@@ -99,9 +129,11 @@ const SYSTEMS: [System; 7] = [
     },
 ];
 
+const MIN_TIMED_COLLISIONS: f64 = 1e6;
+
 pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
     println!(
-        "{:<22} {:>9} {:>13} {:>11} {:>10} {:>10} {:>13} {:>11}",
+        "{:<24} {:>9} {:>13} {:>11} {:>10} {:>10} {:>13} {:>11}",
         "system",
         "N",
         "collisions/s",
@@ -146,7 +178,9 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
             before = sim.counters();
             started = Instant::now();
             cpu_started = cpu_seconds();
-            sim.advance_collisions((args.collisions_per_particle * n as f64) as u64)?;
+            let least = if args.quick { 0.0 } else { MIN_TIMED_COLLISIONS };
+            let timed = (args.collisions_per_particle * n as f64).max(least);
+            sim.advance_collisions(timed as u64)?;
         }
         let wall = started.elapsed().as_secs_f64();
         let cpu = cpu_seconds()
@@ -155,7 +189,7 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
         let after = sim.counters();
         let collisions = after.collisions - before.collisions;
         println!(
-            "{:<22} {:>9} {:>13.3e} {:>11.3} {:>10.1} {:>10.2} {:>13} {:>5.2}/{:<5.2}",
+            "{:<24} {:>9} {:>13.3e} {:>11.3} {:>10.1} {:>10.2} {:>13} {:>5.2}/{:<5.2}",
             system.name,
             n,
             collisions as f64 / wall,
