@@ -100,17 +100,9 @@ fn write_runs(dir: &Path, syn: &Synthetic, runs: usize, seed: u64) -> Vec<PathBu
 
 fn args(dirs: Vec<PathBuf>, out: &Path) -> AnalyzeArgs {
     AnalyzeArgs {
-        dirs,
         out: Some(out.to_path_buf()),
-        dim: None,
-        window: 1.6,
-        theta_range: None,
-        theta_time: None,
-        zeta_range: None,
-        zeta_time: None,
-        min_particles: 100.0,
-        fit_span: 10.0,
         no_plots: true,
+        ..AnalyzeArgs::for_dirs(dirs)
     }
 }
 

@@ -117,17 +117,9 @@ fn write_synthetic(dir: &Path, runs: usize, with_clusters: bool) {
 
 fn analyze_args(dir: &Path) -> AnalyzeArgs {
     AnalyzeArgs {
-        dirs: vec![dir.to_path_buf()],
         out: Some(dir.join("analysis")),
-        dim: None,
-        window: 1.6,
-        theta_range: None,
-        theta_time: None,
-        zeta_range: None,
-        zeta_time: None,
-        min_particles: 100.0,
-        fit_span: 10.0,
         no_plots: true,
+        ..AnalyzeArgs::for_dirs(vec![dir.to_path_buf()])
     }
 }
 

@@ -53,6 +53,23 @@ pub struct AnalyzeArgs {
 }
 
 impl AnalyzeArgs {
+    /// The command line `clump analyze DIRS...`: every option at its default.
+    pub fn for_dirs(dirs: Vec<PathBuf>) -> Self {
+        Self {
+            dirs,
+            out: None,
+            dim: None,
+            window: DEFAULT_WINDOW,
+            theta_range: None,
+            theta_time: None,
+            zeta_range: None,
+            zeta_time: None,
+            min_particles: DEFAULT_MIN_PARTICLES,
+            fit_span: DEFAULT_FIT_SPAN,
+            no_plots: false,
+        }
+    }
+
     fn options(&self) -> Result<AnalysisOptions, AnalysisError> {
         let select = |value: Option<Interval>, time: Option<Interval>, flags: (&str, &str)| match (
             value, time,

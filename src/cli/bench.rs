@@ -178,7 +178,11 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
             before = sim.counters();
             started = Instant::now();
             cpu_started = cpu_seconds();
-            let least = if args.quick { 0.0 } else { MIN_TIMED_COLLISIONS };
+            let least = if args.quick {
+                0.0
+            } else {
+                MIN_TIMED_COLLISIONS
+            };
             let timed = (args.collisions_per_particle * n as f64).max(least);
             sim.advance_collisions(timed as u64)?;
         }

@@ -23,7 +23,7 @@ use rayon::prelude::*;
 use self::chart::{BLACK_LINE, Chart, PALETTE, Series};
 use self::preset::{Case, Figure, FigureKind, Guide, Scale, Target};
 use super::ensemble::{Existing, Progress, run_ensemble};
-use crate::analysis::exponents::{Analysis, DEFAULT_MIN_PARTICLES, DEFAULT_WINDOW};
+use crate::analysis::exponents::{Analysis, DEFAULT_MIN_PARTICLES};
 use crate::analysis::plot::power_law;
 use crate::analysis::{AnalysisOptions, AnalyzeArgs, Ensemble, analyze, run_analyze};
 use crate::sim::Model;
@@ -154,17 +154,8 @@ pub fn execute(args: &PaperArgs) -> anyhow::Result<()> {
 fn analyse(ensemble: &Ensemble, dir: &Path) -> Result<Analysis, String> {
     let options = AnalysisOptions::default();
     let args = AnalyzeArgs {
-        dirs: ensemble.run_dirs.clone(),
         out: Some(dir.join("analysis")),
-        dim: options.dim.map(|d| d as u8),
-        window: DEFAULT_WINDOW,
-        theta_range: None,
-        theta_time: None,
-        zeta_range: None,
-        zeta_time: None,
-        min_particles: DEFAULT_MIN_PARTICLES,
-        fit_span: options.fit_span,
-        no_plots: false,
+        ..AnalyzeArgs::for_dirs(ensemble.run_dirs.clone())
     };
     let report = run_analyze(&args).map_err(|e| e.to_string())?;
     // The curves behind the report, for the figures that combine several systems; the report
