@@ -25,7 +25,7 @@ use super::capture::{
 };
 use super::ui::{Action, Panels, SceneImage};
 use super::worker::Worker;
-use crate::render::{ColorScale, RenderError, Renderer};
+use crate::render::{ColorScale, RenderError, Renderer, texture_2d};
 
 /// Frame rate cap of the interactive window: more would only take CPU from the simulation.
 const FRAME_INTERVAL: Duration = Duration::from_millis(16);
@@ -395,22 +395,15 @@ impl Gfx {
             return Ok(None);
         };
         if self.scene.as_ref().is_none_or(|s| s.size != size) {
-            let texture = self.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("clump explorer scene"),
-                size: wgpu::Extent3d {
-                    width: size[0],
-                    height: size[1],
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: self.surface_config.format,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+            let texture = texture_2d(
+                &self.device,
+                "clump explorer scene",
+                size,
+                self.surface_config.format,
+                wgpu::TextureUsages::RENDER_ATTACHMENT
                     | wgpu::TextureUsages::COPY_SRC
                     | wgpu::TextureUsages::TEXTURE_BINDING,
-                view_formats: &[],
-            });
+            );
             let view = texture.create_view(&wgpu::TextureViewDescriptor::default());
             let old = self.scene.take().and_then(|s| s.id);
             let id = match (self.copy_scene, old) {

@@ -6,7 +6,7 @@ use std::path::Path;
 
 use image::RgbaImage;
 
-use crate::render::{Renderer, View};
+use crate::render::{Renderer, View, texture_2d};
 use crate::snapshot::Snapshot;
 
 /// The format of exported pictures: sRGB, as headless images are.
@@ -56,22 +56,15 @@ pub fn offscreen_texture(
     height: u32,
     label: &str,
 ) -> wgpu::Texture {
-    device.create_texture(&wgpu::TextureDescriptor {
-        label: Some(label),
-        size: wgpu::Extent3d {
-            width,
-            height,
-            depth_or_array_layers: 1,
-        },
-        mip_level_count: 1,
-        sample_count: 1,
-        dimension: wgpu::TextureDimension::D2,
+    texture_2d(
+        device,
+        label,
+        [width, height],
         format,
-        usage: wgpu::TextureUsages::RENDER_ATTACHMENT
+        wgpu::TextureUsages::RENDER_ATTACHMENT
             | wgpu::TextureUsages::COPY_SRC
             | wgpu::TextureUsages::COPY_DST,
-        view_formats: &[],
-    })
+    )
 }
 
 /// A buffer for [`finish_readback`], with the copy of `texture` into it recorded in `encoder`.

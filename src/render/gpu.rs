@@ -2,6 +2,30 @@
 
 use super::RenderError;
 
+/// A plain 2D texture of one mip level and one sample: every texture this program makes.
+pub fn texture_2d(
+    device: &wgpu::Device,
+    label: &str,
+    [width, height]: [u32; 2],
+    format: wgpu::TextureFormat,
+    usage: wgpu::TextureUsages,
+) -> wgpu::Texture {
+    device.create_texture(&wgpu::TextureDescriptor {
+        label: Some(label),
+        size: wgpu::Extent3d {
+            width,
+            height,
+            depth_or_array_layers: 1,
+        },
+        mip_level_count: 1,
+        sample_count: 1,
+        dimension: wgpu::TextureDimension::D2,
+        format,
+        usage,
+        view_formats: &[],
+    })
+}
+
 /// Instance, adapter, device and queue. A window needs its own (`new_with_display_handle` and a
 /// surface-compatible adapter); the [`super::Renderer`] only needs the device and queue.
 pub struct Gpu {

@@ -13,7 +13,7 @@ use std::path::Path;
 use image::RgbaImage;
 
 use super::color::srgb_to_linear;
-use super::{Gpu, RenderError, Renderer, View};
+use super::{Gpu, RenderError, Renderer, View, texture_2d};
 use crate::snapshot::Snapshot;
 
 /// sRGB, so blending and supersampling average light rather than encoded values, and the bytes
@@ -77,20 +77,13 @@ impl Headless {
 
         self.renderer.prepare(snapshot, view)?;
         let device = &self.gpu.device;
-        let texture = device.create_texture(&wgpu::TextureDescriptor {
-            label: Some("clump offscreen"),
-            size: wgpu::Extent3d {
-                width: w,
-                height: h,
-                depth_or_array_layers: 1,
-            },
-            mip_level_count: 1,
-            sample_count: 1,
-            dimension: wgpu::TextureDimension::D2,
-            format: FORMAT,
-            usage: wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
-            view_formats: &[],
-        });
+        let texture = texture_2d(
+            device,
+            "clump offscreen",
+            [w, h],
+            FORMAT,
+            wgpu::TextureUsages::RENDER_ATTACHMENT | wgpu::TextureUsages::COPY_SRC,
+        );
         let target = texture.create_view(&wgpu::TextureViewDescriptor::default());
         let readback = device.create_buffer(&wgpu::BufferDescriptor {
             label: Some("clump readback"),

@@ -18,7 +18,7 @@ pub mod spacetime;
 
 pub use camera::{Camera2d, Camera3d};
 pub use color::{ColorBy, ColorRange, ColorScale, Coloring, Palette};
-pub use gpu::Gpu;
+pub use gpu::{Gpu, texture_2d};
 pub use renderer::Renderer;
 
 use crate::snapshot::Snapshot;

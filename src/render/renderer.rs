@@ -8,7 +8,7 @@ use glam::{Mat4, Vec3};
 use super::camera::{Camera2d, Camera3d};
 use super::color::{ColorScale, Palette, srgb_to_linear};
 use super::colorbar::{self, Font};
-use super::{RenderError, Slab, View, validate};
+use super::{RenderError, Slab, View, texture_2d, validate};
 use crate::snapshot::Snapshot;
 
 const COMMON_WGSL: &str = include_str!("../../shaders/common.wgsl");
@@ -456,20 +456,13 @@ impl Renderer {
     fn depth_view(&mut self, size: [u32; 2]) -> wgpu::TextureView {
         let depth = match &self.depth {
             Some(d) if d.width() == size[0] && d.height() == size[1] => d.clone(),
-            _ => self.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("clump depth"),
-                size: wgpu::Extent3d {
-                    width: size[0],
-                    height: size[1],
-                    depth_or_array_layers: 1,
-                },
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: DEPTH_FORMAT,
-                usage: wgpu::TextureUsages::RENDER_ATTACHMENT,
-                view_formats: &[],
-            }),
+            _ => texture_2d(
+                &self.device,
+                "clump depth",
+                size,
+                DEPTH_FORMAT,
+                wgpu::TextureUsages::RENDER_ATTACHMENT,
+            ),
         };
         let view = depth.create_view(&wgpu::TextureViewDescriptor::default());
         self.depth = Some(depth);
@@ -502,16 +495,13 @@ impl Renderer {
         };
         let texture = match &self.panel {
             Some(panel) if same_size => panel.texture.clone(),
-            _ => self.device.create_texture(&wgpu::TextureDescriptor {
-                label: Some("clump colour bar"),
-                size: extent,
-                mip_level_count: 1,
-                sample_count: 1,
-                dimension: wgpu::TextureDimension::D2,
-                format: wgpu::TextureFormat::Rgba8UnormSrgb,
-                usage: wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
-                view_formats: &[],
-            }),
+            _ => texture_2d(
+                &self.device,
+                "clump colour bar",
+                [width, height],
+                wgpu::TextureFormat::Rgba8UnormSrgb,
+                wgpu::TextureUsages::TEXTURE_BINDING | wgpu::TextureUsages::COPY_DST,
+            ),
         };
         self.queue.write_texture(
             texture.as_image_copy(),
