@@ -11,8 +11,8 @@ use plotters::prelude::*;
 use super::AnalysisError;
 use super::exponents::Analysis;
 
-pub(crate) const SIZE: (u32, u32) = (1100, 800);
-pub(crate) const FONT: &str = "sans-serif";
+const SIZE: (u32, u32) = (1100, 800);
+const FONT: &str = "sans-serif";
 const FONT_BYTES: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
 const DATA: RGBColor = RGBColor(31, 119, 180);
@@ -23,7 +23,7 @@ const OTHER: RGBColor = RGBColor(150, 150, 150);
 const BAND: RGBColor = RGBColor(255, 200, 120);
 
 /// One thing drawn in a figure.
-enum Layer {
+pub(crate) enum Layer {
     Line {
         points: Vec<(f64, f64)>,
         color: RGBColor,
@@ -44,15 +44,16 @@ enum Layer {
     Band { x0: f64, x1: f64, label: String },
 }
 
-struct Figure {
-    title: String,
-    x_label: String,
-    y_label: String,
-    log: bool,
-    x: (f64, f64),
-    y: (f64, f64),
-    legend: SeriesLabelPosition,
-    layers: Vec<Layer>,
+/// A figure as drawn: axes log-log or linear over fixed ranges, layers in drawing order.
+pub(crate) struct Figure {
+    pub title: String,
+    pub x_label: String,
+    pub y_label: String,
+    pub log: bool,
+    pub x: (f64, f64),
+    pub y: (f64, f64),
+    pub legend: SeriesLabelPosition,
+    pub layers: Vec<Layer>,
 }
 
 /// Draws all figures into `out` and returns their paths.
@@ -521,7 +522,7 @@ fn velocity_figure(a: &Analysis) -> Figure {
 }
 
 /// Tick labels: powers of ten as 10^k with superscripts, other values compactly.
-pub(crate) fn tick(v: f64) -> String {
+fn tick(v: f64) -> String {
     if v > 0.0 {
         let e = v.log10();
         if (e - e.round()).abs() < 1e-6 && e.abs() >= 3.0 {
@@ -543,7 +544,8 @@ fn superscript(k: i32) -> String {
         .collect()
 }
 
-fn draw(fig: &Figure, path: &Path) -> Result<(), AnalysisError> {
+/// Draws `fig` into a PNG file at `path`.
+pub(crate) fn draw(fig: &Figure, path: &Path) -> Result<(), AnalysisError> {
     let plot_err = |e: &dyn std::fmt::Display| AnalysisError::Plot {
         path: path.to_path_buf(),
         message: e.to_string(),
@@ -705,7 +707,7 @@ where
                 let style = if *filled {
                     color.filled()
                 } else {
-                    color.stroke_width(1)
+                    color.stroke_width(2)
                 };
                 let s = *size;
                 let inside = points

@@ -1,15 +1,12 @@
 //! A small multi-series chart for the paper figures, where several ensembles share one plot.
 //!
-//! `analysis::plot` draws one ensemble per figure; this draws many series the same way
-//! (plotters into a memory buffer, PNG through `image`), with its size, embedded font and tick
-//! labels.
+//! `analysis::plot` draws one ensemble per figure; this gathers many series, sets the axis
+//! ranges from them, and has `analysis::plot` draw the result.
 use std::path::Path;
 
-use anyhow::anyhow;
-use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use crate::analysis::plot::{FONT, SIZE, register_font, tick};
+use crate::analysis::plot::{Figure, Layer, draw, register_font};
 
 /// Distinct colours for the cases (matplotlib's tab10), in order.
 pub const PALETTE: [RGBColor; 8] = [
@@ -164,167 +161,40 @@ impl Chart {
         }
     }
 
-    /// Draws the chart into a PNG file.
+    /// Draws the chart into a PNG file, as `clump analyze` draws its figures.
     pub fn write(&self, path: &Path) -> anyhow::Result<()> {
         register_font()?;
-        let x = self.x_range.unwrap_or_else(|| self.bounds(|p| p.0, false));
-        let y = self.y_range.unwrap_or_else(|| self.bounds(|p| p.1, true));
-        let fail = |e: &dyn std::fmt::Display| anyhow!("cannot draw {}: {e}", path.display());
-        let (w, h) = SIZE;
-        let mut buffer = vec![0u8; (w * h * 3) as usize];
-        {
-            let root = BitMapBackend::with_buffer(&mut buffer, SIZE).into_drawing_area();
-            root.fill(&WHITE).map_err(|e| fail(&e))?;
-            let drawn = if self.log {
-                self.draw_log(&root, x, y)
-            } else {
-                self.draw_linear(&root, x, y)
-            };
-            drawn.map_err(|e| fail(&e))?;
-            root.present().map_err(|e| fail(&e))?;
-        }
-        let image = image::RgbImage::from_raw(w, h, buffer).expect("buffer has w·h·3 bytes");
-        image.save(path).map_err(|e| fail(&e))
-    }
-
-    fn draw_log(
-        &self,
-        root: &DrawingArea<BitMapBackend, Shift>,
-        x: (f64, f64),
-        y: (f64, f64),
-    ) -> DrawResult {
-        let mut chart = self
-            .builder(root)
-            .build_cartesian_2d((x.0..x.1).log_scale(), (y.0..y.1).log_scale())?;
-        chart
-            .configure_mesh()
-            .x_desc(&self.x_label)
-            .y_desc(&self.y_label)
-            .label_style((FONT, 20))
-            .axis_desc_style((FONT, 24))
-            .x_label_formatter(&|v| tick(*v))
-            .y_label_formatter(&|v| tick(*v))
-            .x_labels(12)
-            .y_labels(12)
-            .light_line_style(WHITE.mix(0.0))
-            .bold_line_style(BLACK.mix(0.08))
-            .draw()?;
-        self.draw_series(&mut chart, x, y)
-    }
-
-    fn draw_linear(
-        &self,
-        root: &DrawingArea<BitMapBackend, Shift>,
-        x: (f64, f64),
-        y: (f64, f64),
-    ) -> DrawResult {
-        let mut chart = self.builder(root).build_cartesian_2d(x.0..x.1, y.0..y.1)?;
-        chart
-            .configure_mesh()
-            .x_desc(&self.x_label)
-            .y_desc(&self.y_label)
-            .label_style((FONT, 20))
-            .axis_desc_style((FONT, 24))
-            .x_label_formatter(&|v| tick(*v))
-            .y_label_formatter(&|v| tick(*v))
-            .light_line_style(WHITE.mix(0.0))
-            .bold_line_style(BLACK.mix(0.08))
-            .draw()?;
-        self.draw_series(&mut chart, x, y)
-    }
-
-    fn builder<'a, 'b>(
-        &self,
-        root: &'a DrawingArea<BitMapBackend<'b>, Shift>,
-    ) -> ChartBuilder<'a, 'b, BitMapBackend<'b>> {
-        let mut b = ChartBuilder::on(root);
-        b.caption(&self.title, (FONT, 28))
-            .margin(24)
-            .x_label_area_size(70)
-            .y_label_area_size(100);
-        b
-    }
-
-    fn draw_series<'a, X, Y>(
-        &self,
-        chart: &mut ChartContext<'a, BitMapBackend<'a>, Cartesian2d<X, Y>>,
-        x: (f64, f64),
-        y: (f64, f64),
-    ) -> DrawResult
-    where
-        X: Ranged<ValueType = f64>,
-        Y: Ranged<ValueType = f64>,
-    {
-        let inside = |&(px, py): &(f64, f64)| {
-            px.is_finite() && py.is_finite() && px >= x.0 && px <= x.1 && py >= y.0 && py <= y.1
+        let layers = self
+            .series
+            .iter()
+            .map(|s| match s.style {
+                Style::Line { width, dashed } => Layer::Line {
+                    points: s.points.clone(),
+                    color: s.color,
+                    width,
+                    dashed,
+                    label: s.label.clone(),
+                },
+                Style::Markers { size, filled } => Layer::Points {
+                    points: s.points.clone(),
+                    err: s.y_err.clone(),
+                    color: s.color,
+                    filled,
+                    size,
+                    label: s.label.clone(),
+                },
+            })
+            .collect();
+        let figure = Figure {
+            title: self.title.clone(),
+            x_label: self.x_label.clone(),
+            y_label: self.y_label.clone(),
+            log: self.log,
+            x: self.x_range.unwrap_or_else(|| self.bounds(|p| p.0, false)),
+            y: self.y_range.unwrap_or_else(|| self.bounds(|p| p.1, true)),
+            legend: self.legend.clone(),
+            layers,
         };
-        for s in &self.series {
-            match s.style {
-                Style::Line { width, dashed } => {
-                    let style = s.color.stroke_width(width);
-                    // plotters does not clip lines to the plot, so draw only the pieces inside.
-                    let mut first = true;
-                    for piece in s.points.split(|p| !inside(p)).filter(|p| p.len() >= 2) {
-                        let series = if dashed {
-                            chart.draw_series(DashedLineSeries::new(
-                                piece.to_vec(),
-                                10,
-                                7,
-                                style,
-                            ))?
-                        } else {
-                            chart.draw_series(LineSeries::new(piece.to_vec(), style))?
-                        };
-                        if let (true, Some(label)) = (first, &s.label) {
-                            series.label(label.as_str()).legend(move |(lx, ly)| {
-                                PathElement::new([(lx, ly), (lx + 24, ly)], style)
-                            });
-                        }
-                        first = false;
-                    }
-                }
-                Style::Markers { size, filled } => {
-                    if let Some(err) = &s.y_err {
-                        let bars = s
-                            .points
-                            .iter()
-                            .zip(err)
-                            .filter(|&(p, &e)| inside(p) && e.is_finite() && e > 0.0)
-                            .map(|(&(px, py), &e)| {
-                                let (lo, hi) = ((py - e).max(y.0), (py + e).min(y.1));
-                                ErrorBar::new_vertical(px, lo, py, hi, s.color.stroke_width(1), 6)
-                            });
-                        chart.draw_series(bars)?;
-                    }
-                    let style = if filled {
-                        s.color.filled()
-                    } else {
-                        s.color.stroke_width(2)
-                    };
-                    let dots = s
-                        .points
-                        .iter()
-                        .copied()
-                        .filter(inside)
-                        .map(move |p| Circle::new(p, size, style));
-                    let series = chart.draw_series(dots)?;
-                    if let Some(label) = &s.label {
-                        series
-                            .label(label.as_str())
-                            .legend(move |(lx, ly)| Circle::new((lx + 12, ly), size.max(4), style));
-                    }
-                }
-            }
-        }
-        chart
-            .configure_series_labels()
-            .position(self.legend.clone())
-            .background_style(WHITE.mix(0.85))
-            .border_style(BLACK.mix(0.4))
-            .label_font((FONT, 18))
-            .draw()?;
-        Ok(())
+        Ok(draw(&figure, path)?)
     }
 }
-
-type DrawResult = Result<(), Box<dyn std::error::Error>>;
