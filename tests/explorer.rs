@@ -9,7 +9,8 @@ use std::time::{Duration, Instant};
 
 use clump::explorer::channel::triple_buffer;
 use clump::explorer::worker::{
-    Command as SimCommand, Frame, Report, RunState, SPACETIME_DT0, Worker, WorkerOptions,
+    Command as SimCommand, Frame, Report, RunState, SPACETIME_DT0, SPACETIME_ROWS, Worker,
+    WorkerOptions,
 };
 use clump::render::Palette;
 use clump::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
@@ -412,11 +413,8 @@ fn space_time_rows_are_evenly_spaced_in_simulated_time() {
         .reports()
         .filter_map(|r| match r {
             Report::SpacetimeRow {
-                index,
-                dt,
-                snapshot,
-                ..
-            } => Some((index, dt, snapshot.time)),
+                index, dt, time, ..
+            } => Some((index, dt, time)),
             _ => None,
         })
         .collect();
@@ -441,12 +439,69 @@ fn space_time_rows_are_evenly_spaced_in_simulated_time() {
             );
         }
     }
+    // The spacing grows so that the rows since the first, on the final spacing, stay within
+    // the diagram's height: t = 20 needs 20480 rows of SPACETIME_DT0.
+    let (_, dt, last) = *rows.last().unwrap();
+    let held = (last - rows[0].2) / dt + 1.0;
     assert!(
-        rows.last().unwrap().1 > SPACETIME_DT0,
-        "flat out, the spacing grows to keep the rows to the frame rate"
+        held <= SPACETIME_ROWS as f64 && held >= SPACETIME_ROWS as f64 / 2.0 - 1.0,
+        "{held} rows on the final spacing {dt}"
     );
     // Rows stop with the run: the last one is at or before the pause.
-    assert!(rows.last().unwrap().2 <= 20.0);
+    assert!(last <= 20.0);
+}
+
+#[test]
+fn a_new_space_time_view_restarts_the_rows_drawn_its_way() {
+    use clump::explorer::worker::SpacetimeView;
+    use clump::render::{ColorBy, Coloring};
+    let config = system(Model::Bam, 1, 0.1, 2000, 3);
+    let mut worker = Worker::spawn(config, WorkerOptions::default()).unwrap();
+    run_until_paused_at(&mut worker, 1.0, Duration::from_secs(60));
+    let speed = SpacetimeView {
+        coloring: Coloring {
+            by: ColorBy::Speed,
+            ..Coloring::default()
+        },
+        camera: None,
+    };
+    assert!(worker.send(SimCommand::SetSpacetimeView(speed)));
+    worker.send(SimCommand::PauseAt(Some(2.0)));
+    worker.send(SimCommand::Run);
+    wait_frame(&mut worker, Duration::from_secs(60), |f| {
+        f.state == RunState::Paused && f.snapshot.time >= 2.0
+    });
+    let rows: Vec<(u64, u64, f64, f64)> = worker
+        .reports()
+        .filter_map(|r| match r {
+            Report::SpacetimeRow {
+                view,
+                index,
+                dt,
+                row,
+                ..
+            } => Some((view, index, dt, row.extent.unwrap()[0] as f64)),
+            _ => None,
+        })
+        .collect();
+    assert!(worker.shutdown());
+    let first_new = rows
+        .iter()
+        .position(|r| r.0 == 1)
+        .expect("rows of the new view");
+    assert!(first_new > 0 && rows[first_new..].iter().all(|r| r.0 == 1));
+    // The new view's rows start again on the finest spacing, at the present time.
+    let (_, index, dt, _) = rows[first_new];
+    assert_eq!(dt, SPACETIME_DT0);
+    assert!((index as f64 * dt - 1.0).abs() <= SPACETIME_DT0);
+    // Drawn by mass, then by speed: no rod has less than the unit mass, and of 2000 rods at a
+    // temperature below one some are far slower than 0.5.
+    let (_, _, _, least_mass) = rows[first_new - 1];
+    let (_, _, _, least_speed) = *rows.last().unwrap();
+    assert!(
+        least_mass >= 1.0 - 1e-6 && least_speed < 0.5,
+        "{least_mass} {least_speed}"
+    );
 }
 
 #[test]

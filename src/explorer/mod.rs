@@ -23,7 +23,7 @@ use clap::Args;
 
 use crate::cli::{ModelArgs, usage};
 use crate::io::preset::{Preset, flag_defaults};
-use worker::{Speed, Worker, WorkerOptions};
+use worker::{Speed, Worker};
 
 /// The preset shown when no system is given (also `clump` with no subcommand).
 pub const DEFAULT_PRESET: &str = "clustering";
@@ -158,11 +158,7 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
 
     let speed = args.speed.map_or(Speed::FlatOut, Speed::Rate);
     let panels = ui::Panels::new(&preset, config.clone(), true, speed);
-    let options = WorkerOptions {
-        speed,
-        ..WorkerOptions::default()
-    };
-    let worker = Worker::spawn(config, options)?;
+    let worker = Worker::spawn(config, panels.worker_options(speed))?;
     for command in panels.initial_commands() {
         worker.send(command);
     }

@@ -19,7 +19,10 @@ use super::series::{
     self, History, VelocityHistogram, cpy_exponent, guide_line, local_slopes, log_log,
     maxwell_boltzmann, velocity_histogram,
 };
-use super::worker::{Command, Frame, Report, RunState, Speed};
+use super::worker::{
+    Command, Frame, Report, RunState, SPACETIME_ROWS, SPACETIME_WIDTH, SpacetimeView, Speed,
+    WorkerOptions,
+};
 use crate::cli::ModelArgs;
 use crate::io::preset::{self, Preset, PresetColor};
 use crate::render::spacetime::RodRow;
@@ -37,12 +40,6 @@ const ERROR_COLOR: Color32 = Color32::from_rgb(255, 90, 90);
 const GUIDE_DECADES: f64 = 1.5;
 /// Height of the live strip of rods above a 1D space-time diagram, in points.
 const STRIP_HEIGHT: f32 = 48.0;
-/// Rows kept in a 1D space-time diagram.
-const SPACETIME_ROWS: usize = 360;
-/// Pixels across a space-time row, whatever the window's size: rows come before the first
-/// layout (a fast run may end within it) and must survive a resize; the texture is scaled to
-/// the scene.
-const SPACETIME_WIDTH: u32 = 1024;
 
 /// What the window must do on the panels' behalf.
 #[derive(Clone, Debug, PartialEq)]
@@ -156,51 +153,55 @@ impl Form {
 
 type Validated = Result<SimConfig, (String, Option<Field>)>;
 
-/// A 1D space-time diagram: one row of pixels per [`Report::SpacetimeRow`], newest at the
-/// bottom. The rows are evenly spaced in simulated time, `dt` apart, so that the time axis is
-/// linear: when the worker doubles its spacing the rows off the new spacing are dropped, and a
-/// row that does not follow the last by `dt` (a finer spacing, a gap) starts the diagram afresh.
+/// A row of a 1D space-time diagram, as drawn by the worker.
 struct SpacetimeRow {
     t: f64,
     rods: RodRow,
-    /// The row's pixels as last coloured, with the scale used.
-    coloured: Option<(ColorScale, Vec<u8>)>,
+    /// The row's pixels as last coloured, with the scale and palette used.
+    coloured: Option<((ColorScale, Palette), Vec<u8>)>,
 }
 
+/// A 1D space-time diagram: one row of pixels per [`Report::SpacetimeRow`], newest at the
+/// bottom. The rows are evenly spaced in simulated time, `dt` apart, so that the time axis is
+/// linear: when the worker doubles its spacing the rows off the new spacing are dropped, and a
+/// row that does not follow the last by `dt` (a gap) starts the diagram afresh.
 struct Spacetime {
     rows: std::collections::VecDeque<SpacetimeRow>,
     /// Simulated time between consecutive rows.
     dt: f64,
-    /// The view the rows were drawn with; a change starts the diagram afresh.
-    view: Option<View>,
+    /// The view the worker was last told to draw rows with, and its number: rows drawn with an
+    /// earlier one are not shown.
+    view: SpacetimeView,
+    view_number: u64,
     texture: Option<egui::TextureHandle>,
+    /// Rows came since the texture was made.
     dirty: bool,
+    /// The colouring the texture was made with.
+    drawn_with: Option<Coloring>,
 }
 
 impl Spacetime {
-    /// The diagram's pixels, four bytes each, row after row. One automatic range spans all the
-    /// rows shown, so that a colour means one value throughout; rows coloured on another
-    /// range are coloured again.
-    fn pixels(&mut self) -> Option<Vec<u8>> {
-        let view = self.view.as_ref()?;
-        let scale = view.coloring.scale(
+    /// The diagram's pixels, four bytes each, row after row, in `coloring`'s palette and
+    /// range. One automatic range spans all the rows shown, so that a colour means one value
+    /// throughout; rows coloured on another range or palette are coloured again.
+    fn pixels(&mut self, coloring: &Coloring, background: [u8; 3]) -> Vec<u8> {
+        let scale = coloring.scale(
             self.rows
                 .iter()
                 .flat_map(|row| row.rods.extent.iter().flatten()),
         );
+        let key = (scale, coloring.palette);
         let mut pixels = Vec::with_capacity(SPACETIME_WIDTH as usize * self.rows.len() * 4);
         for row in &mut self.rows {
-            if row.coloured.as_ref().is_none_or(|(used, _)| *used != scale) {
-                let rgba = row
-                    .rods
-                    .colour(&scale, view.coloring.palette, view.background);
-                row.coloured = Some((scale, rgba));
+            if row.coloured.as_ref().is_none_or(|(used, _)| *used != key) {
+                let rgba = row.rods.colour(&scale, coloring.palette, background);
+                row.coloured = Some((key, rgba));
             }
             if let Some((_, rgba)) = &row.coloured {
                 pixels.extend_from_slice(rgba);
             }
         }
-        Some(pixels)
+        pixels
     }
 }
 
@@ -264,7 +265,7 @@ impl Panels {
         let presets = preset::builtin_names()
             .filter_map(|name| Preset::load(name).ok())
             .collect();
-        Self {
+        let mut panels = Self {
             title: preset.name.clone(),
             description: preset.description.clone(),
             form: Form::from_config(&config, preset.box_len.is_some()),
@@ -296,9 +297,11 @@ impl Panels {
             spacetime: Spacetime {
                 rows: Default::default(),
                 dt: 0.0,
-                view: None,
+                view: SpacetimeView::default(),
+                view_number: 0,
                 texture: None,
                 dirty: false,
+                drawn_with: None,
             },
             export_width: 1920,
             export_height: 1080,
@@ -307,6 +310,17 @@ impl Panels {
             scene_rect: None,
             plots_rect: None,
             fps: 0.0,
+        };
+        panels.spacetime.view = panels.spacetime_view();
+        panels
+    }
+
+    /// The worker's options for the panels as they are at the start (and `speed`).
+    pub fn worker_options(&self, speed: Speed) -> WorkerOptions {
+        WorkerOptions {
+            speed,
+            spacetime_view: self.spacetime.view.clone(),
+            ..WorkerOptions::default()
         }
     }
 
@@ -345,11 +359,13 @@ impl Panels {
             } if run == self.run => self.history.push(row, scheduled),
             Report::SpacetimeRow {
                 run,
+                view,
                 index,
                 dt,
-                snapshot,
-            } if run == self.run && !self.awaiting_start => {
-                self.add_spacetime_row(index as f64 * dt, dt, &snapshot)
+                row,
+                ..
+            } if run == self.run && !self.awaiting_start && view == self.spacetime.view_number => {
+                self.add_spacetime_row(index as f64 * dt, dt, row)
             }
             Report::Exported { result, .. } => {
                 self.report_export(result.map_err(|e| format!("checkpoint not written: {e}")))
@@ -414,17 +430,39 @@ impl Panels {
         (w >= 8 && h >= 8).then_some([w, h])
     }
 
-    /// Adds the row of `snapshot`, taken at time `t` on a spacing of `dt`.
-    fn add_spacetime_row(&mut self, t: f64, dt: f64, snapshot: &crate::snapshot::Snapshot) {
-        let view = View {
-            colorbar: false,
-            ..self.view()
-        };
-        let st = &mut self.spacetime;
-        if st.view.as_ref() != Some(&view) {
-            st.rows.clear();
-            st.view = Some(view.clone());
+    /// How the worker should draw space-time rows for the scene as it is: only what the
+    /// rasterisation depends on (the quantity, its scale, the `x` extent), so that a new
+    /// palette or colour range recolours the diagram instead of starting it again.
+    pub fn spacetime_view(&self) -> SpacetimeView {
+        let camera = self.camera.camera2d;
+        SpacetimeView {
+            coloring: Coloring {
+                palette: Palette::default(),
+                range: ColorRange::Auto,
+                ..self.coloring
+            },
+            camera: Some(Camera2d {
+                center: [camera.center[0], 0.0],
+                half_size: [camera.half_size[0], camera.half_size[0]],
+            }),
         }
+    }
+
+    /// Tells the worker of a new space-time view, and starts the diagram afresh.
+    fn follow_spacetime_view(&mut self, actions: &mut Vec<Action>) {
+        let view = self.spacetime_view();
+        if self.config.dim == 1 && view != self.spacetime.view {
+            self.spacetime.view = view.clone();
+            self.spacetime.view_number += 1;
+            self.spacetime.rows.clear();
+            self.spacetime.dirty = true;
+            actions.push(Action::Send(Command::SetSpacetimeView(view)));
+        }
+    }
+
+    /// Adds `rods`, the row at time `t` on a spacing of `dt`.
+    fn add_spacetime_row(&mut self, t: f64, dt: f64, rods: RodRow) {
+        let st = &mut self.spacetime;
         if dt > st.dt {
             // A coarser spacing (dt is doubled): keep the rows on it. Row times are dyadic
             // multiples of dt, so the test is exact.
@@ -434,23 +472,15 @@ impl Panels {
             st.rows.clear();
         }
         st.dt = dt;
-        let camera = view
-            .camera2d
-            .unwrap_or_else(|| Camera2d::whole_box(snapshot.box_len));
-        match RodRow::new(snapshot, &view.coloring, camera, SPACETIME_WIDTH) {
-            Ok(rods) => {
-                self.spacetime.rows.push_back(SpacetimeRow {
-                    t,
-                    rods,
-                    coloured: None,
-                });
-                while self.spacetime.rows.len() > SPACETIME_ROWS {
-                    self.spacetime.rows.pop_front();
-                }
-                self.spacetime.dirty = true;
-            }
-            Err(e) => self.message = Some((e.to_string(), true)),
+        st.rows.push_back(SpacetimeRow {
+            t,
+            rods,
+            coloured: None,
+        });
+        while st.rows.len() > SPACETIME_ROWS {
+            st.rows.pop_front();
         }
+        st.dirty = true;
     }
 
     /// Writes the time series so far into the export folder.
@@ -510,6 +540,7 @@ impl Panels {
                 self.plots(ui);
             });
         egui::CentralPanel::no_frame().show(ui, |ui| self.scene(ui, scene));
+        self.follow_spacetime_view(&mut actions);
         actions
     }
 
@@ -1115,12 +1146,14 @@ impl Panels {
     }
 
     fn draw_spacetime(&mut self, ui: &egui::Ui, painter: &egui::Painter, area: Rect) {
+        let background = self.view().background;
         let st = &mut self.spacetime;
         if st.rows.is_empty() || area.height() < 8.0 {
             return;
         }
-        if st.dirty {
-            let Some(pixels) = st.pixels() else { return };
+        if st.dirty || st.drawn_with != Some(self.coloring) {
+            st.drawn_with = Some(self.coloring);
+            let pixels = st.pixels(&self.coloring, background);
             let width = SPACETIME_WIDTH as usize;
             let image = egui::ColorImage::from_rgba_unmultiplied([width, st.rows.len()], &pixels);
             match &mut st.texture {
@@ -1496,6 +1529,26 @@ mod tests {
         }
     }
 
+    /// The worker's report of `snapshot` as the row at `index · dt`, drawn with view `view`.
+    fn row_report(
+        p: &Panels,
+        view: u64,
+        index: u64,
+        dt: f64,
+        snapshot: &crate::snapshot::Snapshot,
+    ) -> Report {
+        let camera = Camera2d::whole_box(snapshot.box_len);
+        let row = RodRow::new(snapshot, &p.coloring, camera, SPACETIME_WIDTH).unwrap();
+        Report::SpacetimeRow {
+            run: 0,
+            view,
+            index,
+            dt,
+            time: index as f64 * dt,
+            row,
+        }
+    }
+
     fn spacetime_times(p: &Panels) -> Vec<f64> {
         p.spacetime.rows.iter().map(|row| row.t).collect()
     }
@@ -1514,12 +1567,8 @@ mod tests {
         let l = config.box_len;
         let dt0 = super::super::worker::SPACETIME_DT0;
         let row = |p: &mut Panels, index: u64, dt: f64| {
-            p.on_report(Report::SpacetimeRow {
-                run: 0,
-                index,
-                dt,
-                snapshot: rods(index as f64 * dt, l),
-            })
+            let report = row_report(p, 0, index, dt, &rods(index as f64 * dt, l));
+            p.on_report(report)
         };
         for k in 0..10 {
             row(&mut p, k, dt0);
@@ -1535,13 +1584,22 @@ mod tests {
         // A row that does not follow the last by dt starts the diagram afresh.
         row(&mut p, 8, 2.0 * dt0);
         assert_eq!(spacetime_times(&p), vec![16.0 * dt0]);
-        // Rows of a replaced run are not drawn.
-        p.on_report(Report::SpacetimeRow {
-            run: 7,
-            index: 9,
-            dt: 2.0 * dt0,
-            snapshot: rods(18.0 * dt0, l),
-        });
+        // Rows of a replaced run, or drawn with a replaced view, are not shown.
+        let Report::SpacetimeRow { row: rods_row, .. } =
+            row_report(&p, 0, 9, 2.0 * dt0, &rods(0.0, l))
+        else {
+            unreachable!()
+        };
+        for (run, view) in [(7, 0), (0, 1)] {
+            p.on_report(Report::SpacetimeRow {
+                run,
+                view,
+                index: 9,
+                dt: 2.0 * dt0,
+                time: 18.0 * dt0,
+                row: rods_row.clone(),
+            });
+        }
         assert_eq!(spacetime_times(&p).len(), 1);
         // A long run keeps the newest rows, still evenly spaced.
         for k in 9..9 + 2 * SPACETIME_ROWS as u64 {
@@ -1581,16 +1639,13 @@ mod tests {
         wider.velocities.push([0.0; 3]);
         wider.diameters.push(1.0);
         wider.masses.push(5.0);
+        let background = p.view().background;
         for (index, snapshot) in [rods(0.0, l), wider].into_iter().enumerate() {
-            p.on_report(Report::SpacetimeRow {
-                run: 0,
-                index: index as u64,
-                dt,
-                snapshot,
-            });
-            p.spacetime.pixels().unwrap();
+            let report = row_report(&p, 0, index as u64, dt, &snapshot);
+            p.on_report(report);
+            p.spacetime.pixels(&p.coloring, background);
         }
-        let pixels = p.spacetime.pixels().unwrap();
+        let pixels = p.spacetime.pixels(&p.coloring, background);
         let width = SPACETIME_WIDTH as usize;
         let pixel = |row: usize, x: f64| {
             let column = (x / l * width as f64) as usize;

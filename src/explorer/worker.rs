@@ -16,6 +16,8 @@ use super::channel::{Publisher, Subscriber, triple_buffer};
 use crate::cli::run::{Handover, write_resumable};
 use crate::observe::sensitivity::ClusterRow;
 use crate::observe::{self, ClusterDefinition, Row};
+use crate::render::spacetime::RodRow;
+use crate::render::{Camera2d, Coloring};
 use crate::sim::{AnySimulation, Counters, Measurements, Model, SimConfig};
 use crate::snapshot::Snapshot;
 
@@ -48,6 +50,18 @@ pub enum Command {
         folder: PathBuf,
         prefix: String,
     },
+    /// Draw the space-time rows from now on as this says; the rows drawn before are of the
+    /// view before, numbered one lower (see [`Report::SpacetimeRow`]).
+    SetSpacetimeView(SpacetimeView),
+}
+
+/// How the simulation thread draws the rows of a 1D space-time diagram: the quantity, its
+/// scale (from `coloring`; its palette and range are applied later, by the window) and the
+/// part of the box across (the whole box if `None`).
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct SpacetimeView {
+    pub coloring: Coloring,
+    pub camera: Option<Camera2d>,
 }
 
 #[derive(Clone, Debug, PartialEq)]
@@ -82,16 +96,20 @@ pub enum Report {
     Sample { run: u64, row: Row, scheduled: bool },
     /// The run cannot go on, with the reason.
     Stopped { run: u64, reason: String },
-    /// A 1D system at time `index · dt` exactly, for the space-time diagram: rows come at even
-    /// spacing in simulated time. `dt` is a power of two times [`SPACETIME_DT0`]; it doubles
-    /// (to keep the rows to about one per frame interval of wall time), so that earlier rows
-    /// at odd multiples of the new `dt` are off the new spacing, and starts again from
-    /// [`SPACETIME_DT0`] on a reset or a change of speed.
+    /// A row of the space-time diagram of a 1D system, drawn at time `time`, which is
+    /// `index · dt` exactly: rows come at even spacing in simulated time. `dt` is a power of
+    /// two times [`SPACETIME_DT0`]; it doubles whenever the rows since the diagram began would
+    /// number [`SPACETIME_ROWS`], so that the diagram always spans its whole time in at most
+    /// that many rows, and earlier rows at odd multiples of the new `dt` are off the new
+    /// spacing. It starts again from [`SPACETIME_DT0`] at the present time on a reset and on a
+    /// new view, which also numbers `view` one higher (0 for the view of [`WorkerOptions`]).
     SpacetimeRow {
         run: u64,
+        view: u64,
         index: u64,
         dt: f64,
-        snapshot: Snapshot,
+        time: f64,
+        row: RodRow,
     },
     /// How a [`Command::ExportCheckpoint`] went: the folder written, or why not.
     Exported {
@@ -103,6 +121,13 @@ pub enum Report {
 /// The first spacing of space-time rows in simulated time: a power of two, so that doubling it
 /// keeps every row time `index · dt` exact.
 pub const SPACETIME_DT0: f64 = 1.0 / 1024.0;
+
+/// Rows in a space-time diagram at the most.
+pub const SPACETIME_ROWS: usize = 360;
+
+/// Pixels across a space-time row, whatever the window's size: the texture is scaled to the
+/// scene, so that a resize keeps the diagram.
+pub const SPACETIME_WIDTH: u32 = 1024;
 
 #[derive(Clone, Debug, PartialEq)]
 pub struct WorkerOptions {
@@ -116,6 +141,8 @@ pub struct WorkerOptions {
     pub live_sample_interval: Duration,
     /// Wall time one batch of events should take: the latency of commands.
     pub batch: Duration,
+    /// How the first space-time rows are drawn, until [`Command::SetSpacetimeView`].
+    pub spacetime_view: SpacetimeView,
 }
 
 impl Default for WorkerOptions {
@@ -128,6 +155,7 @@ impl Default for WorkerOptions {
             frame_interval: Duration::from_millis(16),
             live_sample_interval: Duration::from_millis(250),
             batch: Duration::from_millis(5),
+            spacetime_view: SpacetimeView::default(),
         }
     }
 }
@@ -165,6 +193,7 @@ impl Worker {
                     publish_cost: Duration::ZERO,
                     live_sample_cost: Duration::ZERO,
                     rate: RateMeter::new(),
+                    spacetime_view_number: 0,
                 };
                 looper.main(config);
             })?;
@@ -307,7 +336,8 @@ impl ClusterLog {
 struct SpacetimeClock {
     dt: f64,
     next: u64,
-    last: Option<Instant>,
+    /// The time of the diagram's first row.
+    first: Option<f64>,
 }
 
 impl SpacetimeClock {
@@ -316,12 +346,21 @@ impl SpacetimeClock {
         Self {
             dt: SPACETIME_DT0,
             next: (t / SPACETIME_DT0).ceil() as u64,
-            last: None,
+            first: None,
         }
     }
 
     fn due(&self) -> f64 {
         self.next as f64 * self.dt
+    }
+
+    /// After the row at `t`: the next one, on a doubled spacing if the diagram is full.
+    fn advance(&mut self, t: f64) {
+        let first = *self.first.get_or_insert(t);
+        if (t - first) / self.dt + 1.0 >= SPACETIME_ROWS as f64 {
+            self.dt *= 2.0;
+        }
+        self.next = (t / self.dt).floor() as u64 + 1;
     }
 }
 
@@ -399,6 +438,8 @@ struct Looper {
     publish_cost: Duration,
     live_sample_cost: Duration,
     rate: RateMeter,
+    /// How many times the space-time view has changed.
+    spacetime_view_number: u64,
 }
 
 impl Looper {
@@ -466,12 +507,16 @@ impl Looper {
             Command::SetSpeed(speed) => {
                 self.options.speed = speed;
                 self.pace.anchor = None;
-                // Another speed wants another spacing of rows: find it again from the finest.
+            }
+            Command::SetSpacetimeView(view) => {
+                self.options.spacetime_view = view;
+                self.spacetime_view_number += 1;
                 if let Some(s) = &mut self.session
                     && s.spacetime.is_some()
                 {
                     s.spacetime = Some(SpacetimeClock::starting_at(s.sim.time()));
                 }
+                self.spacetime_due();
             }
             Command::ExportCheckpoint { folder, prefix } => {
                 let result = self.export_checkpoint(&folder, &prefix);
@@ -665,7 +710,8 @@ impl Looper {
     }
 
     /// Sends the space-time row whose time has come (the clock stands exactly on it after a
-    /// batch cut there), and doubles the spacing if rows come faster than frames.
+    /// batch cut there). Rows are drawn here, where they cost a pass over the rods and a few
+    /// kilobytes on the channel instead of a whole snapshot each.
     fn spacetime_due(&mut self) {
         let Some(session) = &mut self.session else {
             return;
@@ -677,20 +723,26 @@ impl Looper {
         if clock.due() > t {
             return;
         }
+        let snapshot = session.sim.snapshot();
+        let view = &self.options.spacetime_view;
+        let camera = view
+            .camera
+            .unwrap_or_else(|| Camera2d::whole_box(snapshot.box_len));
+        let row = RodRow::new(&snapshot, &view.coloring, camera, SPACETIME_WIDTH);
+        let (index, dt) = (clock.next, clock.dt);
+        clock.advance(t);
+        let Ok(row) = row else {
+            // Only a damaged state fails to draw; the frames show it.
+            return;
+        };
         let report = Report::SpacetimeRow {
             run: self.run,
-            index: clock.next,
-            dt: clock.dt,
-            snapshot: session.sim.snapshot(),
+            view: self.spacetime_view_number,
+            index,
+            dt,
+            time: t,
+            row,
         };
-        if clock
-            .last
-            .is_some_and(|at| at.elapsed() < self.options.frame_interval)
-        {
-            clock.dt *= 2.0;
-        }
-        clock.last = Some(Instant::now());
-        clock.next = (t / clock.dt).floor() as u64 + 1;
         // The window may be gone; the thread then ends at the next command check.
         let _ = self.reports.send(report);
     }

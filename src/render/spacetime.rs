@@ -95,7 +95,7 @@ pub fn spacetime(
 /// scale), so that the row can be coloured again when the range changes, as it does in the
 /// explorer while rows arrive. To first order in the spread of values within a pixel, the
 /// colour of the mean is the mean of the rods' colours.
-#[derive(Clone, Debug)]
+#[derive(Clone, Debug, PartialEq)]
 pub struct RodRow {
     coverage: Vec<f32>,
     mean: Vec<f32>,
