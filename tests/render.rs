@@ -388,6 +388,42 @@ fn a_pixel_shared_by_two_rods_takes_the_colour_of_their_mean() {
 }
 
 #[test]
+fn a_diagram_built_row_by_row_is_the_diagram_of_all_rows() {
+    use clump::render::spacetime::SpacetimeDiagram;
+    let rows: Vec<Snapshot> = [2.05f32, 5.0, 9.9]
+        .iter()
+        .map(|&x| snapshot(1, 10.0, &[([x, 0.0, 0.0], 1.0, x / 10.0)]))
+        .collect();
+    let view = View {
+        colorbar: true,
+        ..plain_view()
+    };
+    let mut diagram = SpacetimeDiagram::new(&view, 300, rows.len()).unwrap();
+    assert!(
+        diagram.image().is_err(),
+        "no picture before every row is in"
+    );
+    for row in &rows {
+        diagram.push(row).unwrap();
+    }
+    assert!(
+        diagram.push(&rows[0]).is_err(),
+        "no more rows than asked for"
+    );
+    assert_eq!(
+        diagram.image().unwrap(),
+        spacetime(&rows, &view, 300).unwrap()
+    );
+    let other_box = snapshot(1, 12.0, &[([1.0, 0.0, 0.0], 1.0, 1.0)]);
+    let mut diagram = SpacetimeDiagram::new(&view, 300, 2).unwrap();
+    diagram.push(&rows[0]).unwrap();
+    assert!(matches!(
+        diagram.push(&other_box),
+        Err(RenderError::Snapshot(_))
+    ));
+}
+
+#[test]
 fn bad_input_is_an_error_not_a_panic() {
     let Some(mut gpu) = headless() else { return };
     let good = snapshot(2, 10.0, &[([1.0, 1.0, 0.0], 1.0, 1.0)]);

@@ -11,7 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::{ModelArgs, usage};
 use crate::io::xyz;
 use crate::render::headless::Headless;
-use crate::render::spacetime::spacetime;
+use crate::render::spacetime::SpacetimeDiagram;
 use crate::render::{
     Camera2d, Camera3d, ColorBy, ColorRange, Coloring, Palette, RenderError, Slab, View,
 };
@@ -370,7 +370,7 @@ impl RenderArgs {
         }
         let supersample = v.supersample.unwrap_or(default_supersample(dim));
         if let Some(rows) = self.spacetime {
-            check_spacetime_memory(rows, config.n)?;
+            check_spacetime_memory(rows, v.width)?;
         }
         Ok(Plan {
             config,
@@ -430,10 +430,10 @@ pub fn file_stem(t: f64) -> String {
     }
 }
 
-/// Every row of a space-time diagram is a whole snapshot held until the end (the colour range
-/// spans all rows): about 32 bytes per particle per row.
-fn check_spacetime_memory(rows: u32, n: usize) -> anyhow::Result<()> {
-    let needed = rows as u64 * n as u64 * 32;
+/// Every row of a space-time diagram is held until the end (the colour range spans all rows),
+/// at 8 bytes a pixel, and the picture takes 4 more.
+fn check_spacetime_memory(rows: u32, width: u32) -> anyhow::Result<()> {
+    let needed = rows as u64 * width as u64 * 12;
     let available = std::fs::read_to_string("/proc/meminfo")
         .ok()
         .and_then(|info| {
@@ -445,7 +445,7 @@ fn check_spacetime_memory(rows: u32, n: usize) -> anyhow::Result<()> {
         && needed > available / 2
     {
         return Err(usage(format!(
-            "--spacetime {rows} with {n} particles needs about {:.1} GiB of memory, more than \
+            "--spacetime {rows} at --width {width} needs about {:.1} GiB of memory, more than \
              half of the {:.1} GiB available; use fewer rows",
             needed as f64 / (1u64 << 30) as f64,
             available as f64 / (1u64 << 30) as f64
@@ -531,7 +531,7 @@ fn render_spacetime(
     progress: &Progress,
 ) -> anyhow::Result<()> {
     let end = plan.times.last().copied().unwrap_or_default();
-    let mut snapshots = Vec::with_capacity(rows as usize);
+    let mut diagram = SpacetimeDiagram::new(&plan.view, plan.width, rows as usize)?;
     for k in 0..rows {
         // The last row lands exactly on `end`, not on a rounded multiple of the step.
         let t = if k + 1 == rows {
@@ -540,9 +540,9 @@ fn render_spacetime(
             end * k as f64 / (rows - 1) as f64
         };
         advance(sim, t, progress)?;
-        snapshots.push(sim.snapshot());
+        diagram.push(&sim.snapshot())?;
     }
-    let image = spacetime(&snapshots, &plan.view, plan.width)?;
+    let image = diagram.image()?;
     let path = match &plan.target {
         Target::File(file) => file.clone(),
         Target::Dir(dir) => dir.join("spacetime.png"),

@@ -9,85 +9,138 @@ use super::colorbar::{self, Font};
 use super::{Camera2d, RenderError, View, validate};
 use crate::snapshot::Snapshot;
 
-/// A `width` x `snapshots.len()` image; row `r` shows `snapshots[r]`. From `view` it takes the
-/// colouring (an automatic range spans all rows, so a colour means the same value throughout),
-/// the background, the colour bar and the `x` crop of `camera2d`.
+/// A `width` x `snapshots.len()` image; row `r` shows `snapshots[r]` (see [`SpacetimeDiagram`]).
 pub fn spacetime(
     snapshots: &[Snapshot],
     view: &View,
     width: u32,
 ) -> Result<RgbaImage, RenderError> {
-    let Some(first) = snapshots.first() else {
-        return Err(RenderError::Snapshot(
-            "a space-time diagram needs at least one snapshot".into(),
-        ));
-    };
-    if width == 0 {
-        return Err(RenderError::ImageSize {
-            width: 0,
-            height: snapshots.len() as u64,
-            max: u32::MAX as u64,
-        });
+    let mut diagram = SpacetimeDiagram::new(view, width, snapshots.len())?;
+    for snapshot in snapshots {
+        diagram.push(snapshot)?;
     }
-    let height = u32::try_from(snapshots.len()).map_err(|_| RenderError::ImageSize {
-        width: width as u64,
-        height: snapshots.len() as u64,
-        max: u32::MAX as u64,
-    })?;
-    for s in snapshots {
-        validate(s)?;
-        if s.dim != 1 || s.box_len != first.box_len {
-            return Err(RenderError::Snapshot(format!(
-                "a space-time diagram needs 1D snapshots of one box length; found d = {} and L = {} \
-                 after L = {}",
-                s.dim, s.box_len, first.box_len
-            )));
+    diagram.image()
+}
+
+/// A space-time diagram built a row at a time, so that only the rows (8 bytes a pixel) are
+/// kept, not the snapshots. From `view` it takes the colouring (an automatic range spans all
+/// rows, so a colour means the same value throughout), the background, the colour bar and the
+/// `x` crop of `camera2d`.
+pub struct SpacetimeDiagram {
+    view: View,
+    width: u32,
+    height: u32,
+    panel_width: Option<u32>,
+    /// The box side and the crop, from the first row.
+    frame: Option<(f64, Camera2d)>,
+    rows: Vec<RodRow>,
+}
+
+impl SpacetimeDiagram {
+    /// A diagram of `rows` rows, `width` pixels wide with the colour bar.
+    pub fn new(view: &View, width: u32, rows: usize) -> Result<Self, RenderError> {
+        if rows == 0 {
+            return Err(RenderError::Snapshot(
+                "a space-time diagram needs at least one snapshot".into(),
+            ));
         }
-    }
-    view.coloring.validate()?;
-    let camera = view
-        .camera2d
-        .unwrap_or_else(|| Camera2d::whole_box(first.box_len));
-    if !camera.is_valid() {
-        return Err(RenderError::View(
-            "the 2D camera needs a finite centre and positive half sizes".into(),
-        ));
+        let too_large = || RenderError::ImageSize {
+            width: width as u64,
+            height: rows as u64,
+            max: u32::MAX as u64,
+        };
+        let height = u32::try_from(rows).map_err(|_| too_large())?;
+        if width == 0 {
+            return Err(too_large());
+        }
+        view.coloring.validate()?;
+        let panel_width = if view.colorbar {
+            colorbar::panel_width(height).filter(|&w| 3 * w <= width)
+        } else {
+            None
+        };
+        Ok(Self {
+            view: view.clone(),
+            width,
+            height,
+            panel_width,
+            frame: None,
+            rows: Vec::with_capacity(rows),
+        })
     }
 
-    let panel_width = if view.colorbar {
-        colorbar::panel_width(height).filter(|&w| 3 * w <= width)
-    } else {
-        None
-    };
-    let diagram_width = width - panel_width.unwrap_or(0);
-    let rows: Vec<RodRow> = snapshots
-        .iter()
-        .map(|s| RodRow::new(s, &view.coloring, camera, diagram_width))
-        .collect::<Result<_, _>>()?;
-    let scale = view
-        .coloring
-        .scale(rows.iter().flat_map(|r| r.extent.iter().flatten()));
-    let mut image = RgbaImage::new(width, height);
-    for (y, row) in rows.iter().enumerate() {
-        let pixels = row.colour(&scale, view.coloring.palette, view.background);
-        for (x, rgba) in pixels.chunks_exact(4).enumerate() {
-            image.put_pixel(x as u32, y as u32, Rgba(rgba.try_into().unwrap()));
+    /// Adds the next row.
+    pub fn push(&mut self, snapshot: &Snapshot) -> Result<(), RenderError> {
+        validate(snapshot)?;
+        if self.rows.len() == self.height as usize {
+            return Err(RenderError::Snapshot(format!(
+                "a space-time diagram of {} rows cannot take another",
+                self.height
+            )));
         }
+        let (box_len, camera) = match self.frame {
+            Some(frame) => frame,
+            None => {
+                let camera = self
+                    .view
+                    .camera2d
+                    .unwrap_or_else(|| Camera2d::whole_box(snapshot.box_len));
+                if !camera.is_valid() {
+                    return Err(RenderError::View(
+                        "the 2D camera needs a finite centre and positive half sizes".into(),
+                    ));
+                }
+                *self.frame.insert((snapshot.box_len, camera))
+            }
+        };
+        if snapshot.dim != 1 || snapshot.box_len != box_len {
+            return Err(RenderError::Snapshot(format!(
+                "a space-time diagram needs 1D snapshots of one box length; found d = {} and L = {} \
+                 after L = {box_len}",
+                snapshot.dim, snapshot.box_len
+            )));
+        }
+        let diagram_width = self.width - self.panel_width.unwrap_or(0);
+        let row = RodRow::new(snapshot, &self.view.coloring, camera, diagram_width)?;
+        self.rows.push(row);
+        Ok(())
     }
-    if let Some(pw) = panel_width {
-        let font = Font::new()?;
-        let panel = colorbar::draw_panel(
-            &font,
-            &scale,
-            view.coloring.palette,
-            view.coloring.by.label(),
-            view.background,
-            pw,
-            height,
-        );
-        image::imageops::replace(&mut image, &panel, diagram_width as i64, 0);
+
+    /// The picture, once every row is in.
+    pub fn image(&self) -> Result<RgbaImage, RenderError> {
+        if self.rows.len() != self.height as usize {
+            return Err(RenderError::Snapshot(format!(
+                "a space-time diagram of {} rows has {}",
+                self.height,
+                self.rows.len()
+            )));
+        }
+        let view = &self.view;
+        let scale = view
+            .coloring
+            .scale(self.rows.iter().flat_map(|r| r.extent.iter().flatten()));
+        let mut image = RgbaImage::new(self.width, self.height);
+        for (y, row) in self.rows.iter().enumerate() {
+            let pixels = row.colour(&scale, view.coloring.palette, view.background);
+            for (x, rgba) in pixels.chunks_exact(4).enumerate() {
+                image.put_pixel(x as u32, y as u32, Rgba(rgba.try_into().unwrap()));
+            }
+        }
+        if let Some(pw) = self.panel_width {
+            let font = Font::new()?;
+            let panel = colorbar::draw_panel(
+                &font,
+                &scale,
+                view.coloring.palette,
+                view.coloring.by.label(),
+                view.background,
+                pw,
+                self.height,
+            );
+            image::imageops::replace(&mut image, &panel, (self.width - pw) as i64, 0);
+        }
+        Ok(image)
     }
-    Ok(image)
 }
 
 /// One row of a space-time diagram before it is coloured: per pixel, the length of rod inside
