@@ -159,84 +159,104 @@ fn guide(t_anchor: f64, y_anchor: f64, p: f64, offset: f64, t0: f64, t1: f64) ->
 
 fn energy_figure(a: &Analysis) -> Figure {
     let (r, c) = (&a.report, &a.curves);
-    let data: Vec<(f64, f64)> = c.t.iter().copied().zip(c.energy.iter().copied()).collect();
-    let (t0, t1) = (c.t[0], c.t[c.t.len() - 1]);
-    let (f0, f1) = fit_t_range(a, &c.theta_rows);
-    let end = *c
-        .theta_rows
-        .last()
-        .expect("fit ranges have at least three samples");
-    let mut layers = vec![Layer::Band {
-        x0: f0,
-        x1: f1,
-        label: "θ fit range".into(),
-    }];
-    layers.push(Layer::Points {
-        points: data,
-        err: None,
-        color: DATA,
-        filled: true,
-        size: 2,
-        label: Some("E(t)/E(0), ensemble mean".into()),
-    });
-    if let Some(f) = &r.energy_fit {
-        layers.push(Layer::Line {
-            points: c
-                .t
-                .iter()
-                .map(|&t| (t, r.energy_curve(t).unwrap_or(f64::NAN)))
-                .collect(),
-            color: FIT,
-            width: 2,
-            dashed: false,
-            label: Some(format!(
-                "E = (θ/A)/(1 + a₀tᶿ): θ = {:.3}, A = {:.3}, a₀ = {:.3}",
-                f.theta, f.a, f.a0
-            )),
-        });
-    }
-    let (ta, ea) = (c.t[end], c.energy[end]);
-    let span = (f0 / 10.0).max(t0);
-    layers.push(Layer::Line {
-        points: guide(ta, ea, -r.theta, 0.4, span, (f1 * 3.0).min(t1)),
-        color: GUIDE,
-        width: 2,
-        dashed: true,
-        label: Some(format!("guide t⁻ᶿ, θ = {:.3}", r.theta)),
-    });
-    layers.push(Layer::Line {
-        points: guide(ta, ea, -r.cpy, 2.5, span, (f1 * 3.0).min(t1)),
-        color: CPY,
-        width: 2,
-        dashed: true,
-        label: Some(format!("CPY guide t^(−2d/(d+2)), exponent {:.3}", r.cpy)),
-    });
-    Figure {
-        title: format!("Energy decay — {}", title_of(a)),
-        x_label: "t  (units of σ√(m₀/kT₀))".into(),
-        y_label: "E(t) / E(0)".into(),
-        log: true,
-        x: (t0 / 1.3, t1 * 1.3),
-        y: log_bounds(c.energy.iter().copied()),
-        legend: SeriesLabelPosition::LowerLeft,
-        layers,
-    }
+    curve_figure(
+        a,
+        Curve {
+            title: "Energy decay",
+            y_label: "E(t) / E(0)",
+            data_label: "E(t)/E(0), ensemble mean",
+            values: &c.energy,
+            fit_rows: &c.theta_rows,
+            band_label: "θ fit range",
+            fit: r.energy_fit.as_ref().map(|f| {
+                let label = format!(
+                    "E = (θ/A)/(1 + a₀tᶿ): θ = {:.3}, A = {:.3}, a₀ = {:.3}",
+                    f.theta, f.a, f.a0
+                );
+                (label, sampled(a, |t| r.energy_curve(t)))
+            }),
+            exponent: (-r.theta, format!("guide t⁻ᶿ, θ = {:.3}", r.theta)),
+            cpy: (
+                -r.cpy,
+                format!("CPY guide t^(−2d/(d+2)), exponent {:.3}", r.cpy),
+            ),
+            legend: SeriesLabelPosition::LowerLeft,
+        },
+    )
 }
 
 fn mass_figure(a: &Analysis) -> Figure {
     let (r, c) = (&a.report, &a.curves);
-    let data: Vec<(f64, f64)> = c.t.iter().copied().zip(c.mass.iter().copied()).collect();
+    curve_figure(
+        a,
+        Curve {
+            title: "Mass growth",
+            y_label: "mean mass m  (units of σᵈ)",
+            data_label: "m(t), ensemble mean",
+            values: &c.mass,
+            fit_rows: &c.zeta_rows,
+            band_label: "ζ fit range",
+            fit: r.mass_fit.as_ref().map(|f| {
+                let label = format!(
+                    "m = m₀ + B₀t^ζ: m₀ = {:.4}, ζ = {:.3}, B₀ = {:.3}",
+                    f.m0, f.zeta, f.b0
+                );
+                (label, sampled(a, |t| r.mass_curve(t)))
+            }),
+            exponent: (r.zeta, format!("guide t^ζ, ζ = {:.3}", r.zeta)),
+            cpy: (
+                r.cpy,
+                format!("CPY guide t^(2d/(d+2)), exponent {:.3}", r.cpy),
+            ),
+            legend: SeriesLabelPosition::UpperLeft,
+        },
+    )
+}
+
+/// What the energy and the mass figure each show: a curve of the ensemble against t, its fit
+/// range and fitted form, and power-law guides of the fitted and the CPY exponent.
+struct Curve<'a> {
+    title: &'static str,
+    y_label: &'static str,
+    data_label: &'static str,
+    values: &'a [f64],
+    fit_rows: &'a [usize],
+    band_label: &'static str,
+    /// The fitted form's legend and points.
+    fit: Option<(String, Vec<(f64, f64)>)>,
+    /// Exponent (signed) and legend of each guide.
+    exponent: (f64, String),
+    cpy: (f64, String),
+    legend: SeriesLabelPosition,
+}
+
+/// `f` at the sample times (NaN where it has no value, which the drawing skips).
+fn sampled(a: &Analysis, f: impl Fn(f64) -> Option<f64>) -> Vec<(f64, f64)> {
+    a.curves
+        .t
+        .iter()
+        .map(|&t| (t, f(t).unwrap_or(f64::NAN)))
+        .collect()
+}
+
+fn curve_figure(a: &Analysis, curve: Curve) -> Figure {
+    let c = &a.curves;
+    let data: Vec<(f64, f64)> =
+        c.t.iter()
+            .copied()
+            .zip(curve.values.iter().copied())
+            .collect();
     let (t0, t1) = (c.t[0], c.t[c.t.len() - 1]);
-    let (f0, f1) = fit_t_range(a, &c.zeta_rows);
-    let end = *c
-        .zeta_rows
+    let (f0, f1) = fit_t_range(a, curve.fit_rows);
+    let end = *curve
+        .fit_rows
         .last()
         .expect("fit ranges have at least three samples");
     let mut layers = vec![
         Layer::Band {
             x0: f0,
             x1: f1,
-            label: "ζ fit range".into(),
+            label: curve.band_label.into(),
         },
         Layer::Points {
             points: data,
@@ -244,49 +264,41 @@ fn mass_figure(a: &Analysis) -> Figure {
             color: DATA,
             filled: true,
             size: 2,
-            label: Some("m(t), ensemble mean".into()),
+            label: Some(curve.data_label.into()),
         },
     ];
-    if let Some(f) = &r.mass_fit {
+    if let Some((label, points)) = curve.fit {
         layers.push(Layer::Line {
-            points: c
-                .t
-                .iter()
-                .map(|&t| (t, r.mass_curve(t).unwrap_or(f64::NAN)))
-                .collect(),
+            points,
             color: FIT,
             width: 2,
             dashed: false,
-            label: Some(format!(
-                "m = m₀ + B₀t^ζ: m₀ = {:.4}, ζ = {:.3}, B₀ = {:.3}",
-                f.m0, f.zeta, f.b0
-            )),
+            label: Some(label),
         });
     }
-    let (ta, ma) = (c.t[end], c.mass[end]);
-    let span = (f0 / 10.0).max(t0);
-    layers.push(Layer::Line {
-        points: guide(ta, ma, r.zeta, 0.4, span, (f1 * 3.0).min(t1)),
-        color: GUIDE,
-        width: 2,
-        dashed: true,
-        label: Some(format!("guide t^ζ, ζ = {:.3}", r.zeta)),
-    });
-    layers.push(Layer::Line {
-        points: guide(ta, ma, r.cpy, 2.5, span, (f1 * 3.0).min(t1)),
-        color: CPY,
-        width: 2,
-        dashed: true,
-        label: Some(format!("CPY guide t^(2d/(d+2)), exponent {:.3}", r.cpy)),
-    });
+    // The guides are anchored where the fit range ends, the fitted exponent's below the curve
+    // and the CPY one above it, from a decade before the range to a factor 3 after it.
+    let (ta, ya) = (c.t[end], curve.values[end]);
+    let span = ((f0 / 10.0).max(t0), (f1 * 3.0).min(t1));
+    for ((exponent, label), offset, color) in [(curve.exponent, 0.4, GUIDE), (curve.cpy, 2.5, CPY)]
+    {
+        layers.push(Layer::Line {
+            points: guide(ta, ya, exponent, offset, span.0, span.1),
+            color,
+            width: 2,
+            dashed: true,
+            label: Some(label),
+        });
+    }
     Figure {
-        title: format!("Mass growth — {}", title_of(a)),
+        title: format!("{} — {}", curve.title, title_of(a)),
         x_label: "t  (units of σ√(m₀/kT₀))".into(),
-        y_label: "mean mass m  (units of σᵈ)".into(),
+        y_label: curve.y_label.into(),
         log: true,
         x: (t0 / 1.3, t1 * 1.3),
-        y: log_bounds(c.mass.iter().copied().chain([2.5 * ma])),
-        legend: SeriesLabelPosition::UpperLeft,
+        // Room for the CPY guide above the data at the anchor.
+        y: log_bounds(curve.values.iter().copied().chain([2.5 * ya])),
+        legend: curve.legend,
         layers,
     }
 }
