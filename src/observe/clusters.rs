@@ -72,7 +72,7 @@ impl DensityGrid {
         grid
     }
 
-    pub fn cell_of(&self, p: [f32; 3]) -> usize {
+    fn cell_of(&self, p: [f32; 3]) -> usize {
         let n = self.cells_per_side as isize;
         (0..self.dim).rev().fold(0, |index, axis| {
             let x = p[axis] as f64 / self.cell_side;
@@ -81,10 +81,6 @@ impl DensityGrid {
             let c = truncated - ((truncated as f64) > x) as isize;
             index * n as usize + c.rem_euclid(n) as usize
         })
-    }
-
-    pub fn phi(&self, cell: usize) -> f32 {
-        self.phi[cell]
     }
 
     /// The packing fraction at every particle of the snapshot the grid was built from.
