@@ -169,6 +169,16 @@ pub struct EnergyFit {
     pub rms_log_residual_to_fit_end: f64,
 }
 
+impl EnergyFit {
+    /// The fitted form and its parameters, as figure legends show it.
+    pub fn legend(&self) -> String {
+        format!(
+            "E = (θ/A)/(1 + a₀tᶿ): θ = {:.3}, A = {:.3}, a₀ = {:.3}",
+            self.theta, self.a, self.a0
+        )
+    }
+}
+
 /// m = m0 + B0 t^ζ fitted to ln m over the ζ fit range.
 #[derive(Debug, Clone, Serialize)]
 pub struct MassFit {
@@ -178,6 +188,16 @@ pub struct MassFit {
     pub b0: f64,
     pub rms_log_residual: f64,
     pub rms_log_residual_to_fit_end: f64,
+}
+
+impl MassFit {
+    /// The fitted form and its parameters, as figure legends show it.
+    pub fn legend(&self) -> String {
+        format!(
+            "m = m₀ + B₀t^ζ: m₀ = {:.4}, ζ = {:.3}, B₀ = {:.3}",
+            self.m0, self.zeta, self.b0
+        )
+    }
 }
 
 /// Everything `exponents.json` holds.

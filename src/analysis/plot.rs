@@ -168,13 +168,10 @@ fn energy_figure(a: &Analysis) -> Figure {
             values: &c.energy,
             fit_rows: &c.theta_rows,
             band_label: "θ fit range",
-            fit: r.energy_fit.as_ref().map(|f| {
-                let label = format!(
-                    "E = (θ/A)/(1 + a₀tᶿ): θ = {:.3}, A = {:.3}, a₀ = {:.3}",
-                    f.theta, f.a, f.a0
-                );
-                (label, sampled(a, |t| r.energy_curve(t)))
-            }),
+            fit: r
+                .energy_fit
+                .as_ref()
+                .map(|f| (f.legend(), sampled(a, |t| r.energy_curve(t)))),
             exponent: (-r.theta, format!("guide t⁻ᶿ, θ = {:.3}", r.theta)),
             cpy: (
                 -r.cpy,
@@ -196,13 +193,10 @@ fn mass_figure(a: &Analysis) -> Figure {
             values: &c.mass,
             fit_rows: &c.zeta_rows,
             band_label: "ζ fit range",
-            fit: r.mass_fit.as_ref().map(|f| {
-                let label = format!(
-                    "m = m₀ + B₀t^ζ: m₀ = {:.4}, ζ = {:.3}, B₀ = {:.3}",
-                    f.m0, f.zeta, f.b0
-                );
-                (label, sampled(a, |t| r.mass_curve(t)))
-            }),
+            fit: r
+                .mass_fit
+                .as_ref()
+                .map(|f| (f.legend(), sampled(a, |t| r.mass_curve(t)))),
             exponent: (r.zeta, format!("guide t^ζ, ζ = {:.3}", r.zeta)),
             cpy: (
                 r.cpy,

@@ -391,40 +391,35 @@ fn single_case_figure(fig: &Figure, a: &Analysis, label: &str) -> Chart {
             .collect()
     };
     match fig.kind {
-        FigureKind::EnergyFit => {
-            if let Some(f) = &r.energy_fit {
-                chart.series.push(Series::line(
-                    Some(format!(
-                        "E = (θ/A)/(1 + a₀tᶿ): θ = {:.3}, A = {:.3}, a₀ = {:.3}",
-                        f.theta, f.a, f.a0
-                    )),
-                    along(&|t| r.energy_curve(t)),
-                    PALETTE[1],
-                ));
+        FigureKind::EnergyFit | FigureKind::MassFit => {
+            // The fitted form over the whole range, and a power law of the fitted exponent
+            // through the end of the fit range.
+            let (fit, exponent, guide) = if matches!(fig.kind, FigureKind::EnergyFit) {
+                (
+                    r.energy_fit
+                        .as_ref()
+                        .map(|f| (f.legend(), along(&|t| r.energy_curve(t)))),
+                    -r.theta,
+                    format!("power law t^(−θ), θ = {:.3}", r.theta),
+                )
+            } else {
+                (
+                    r.mass_fit
+                        .as_ref()
+                        .map(|f| (f.legend(), along(&|t| r.mass_curve(t)))),
+                    r.zeta,
+                    format!("power law t^ζ, ζ = {:.3}", r.zeta),
+                )
+            };
+            if let Some((legend, points)) = fit {
+                chart
+                    .series
+                    .push(Series::line(Some(legend), points, PALETTE[1]));
             }
             chart.series.push(guide_line(
-                Some(format!("power law t^(−θ), θ = {:.3}", r.theta)),
+                Some(guide),
                 (x[end], y[end]),
-                -r.theta,
-                (f0 / 3.0, f1 * 3.0),
-                BLACK_LINE,
-            ));
-        }
-        FigureKind::MassFit => {
-            if let Some(f) = &r.mass_fit {
-                chart.series.push(Series::line(
-                    Some(format!(
-                        "m = m₀ + B₀t^ζ: m₀ = {:.4}, ζ = {:.3}, B₀ = {:.3}",
-                        f.m0, f.zeta, f.b0
-                    )),
-                    along(&|t| r.mass_curve(t)),
-                    PALETTE[1],
-                ));
-            }
-            chart.series.push(guide_line(
-                Some(format!("power law t^ζ, ζ = {:.3}", r.zeta)),
-                (x[end], y[end]),
-                r.zeta,
+                exponent,
                 (f0 / 3.0, f1 * 3.0),
                 BLACK_LINE,
             ));
