@@ -3,6 +3,7 @@
 pub mod analysis;
 pub mod cli;
 pub mod explorer;
+pub mod huge_pages;
 pub mod io;
 pub mod observe;
 pub mod render;

@@ -4,6 +4,10 @@ use clap::Parser;
 use clump::cli::run::Interrupted;
 use clump::cli::{Cli, Command, UsageError, analyze, bench, paper, render, run};
 use clump::explorer::{self, ExploreArgs};
+use clump::huge_pages::HugePageAllocator;
+
+#[global_allocator]
+static ALLOCATOR: HugePageAllocator = HugePageAllocator;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();
