@@ -59,6 +59,24 @@ pub fn contact_time_before<const D: usize>(
     c / (discriminant.sqrt() - b)
 }
 
+/// Whether [`contact_time_before`] can return a time below `horizon` (true for every pair that
+/// can, and for some that cannot): approaching, on course to touch, and not ruled out by the
+/// bound. Without branches, so that a scan over many neighbours, most of them receding or
+/// passing by at random, mispredicts nothing; the few pairs it lets through get the exact time.
+/// The terms are computed as in [`contact_time_before`], bit for bit.
+#[inline(always)]
+pub fn may_touch_before<const D: usize>(
+    dr: &Vector<D>,
+    dv: &Vector<D>,
+    contact: f64,
+    horizon: f64,
+) -> bool {
+    let b = dot(dr, dv);
+    let c = norm2(dr) - contact * contact;
+    let a = norm2(dv);
+    (b < 0.0) & (c < -2.0 * b * horizon) & (b * b - a * c > 0.0)
+}
+
 /// How a contact changes the pair: the model's collision rule.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub enum CollisionRule {
@@ -218,6 +236,40 @@ mod tests {
     fn overlapping_and_approaching_collides_now() {
         assert_eq!(contact_time(&[0.999, 0.0], &[-1.0, 0.0], 1.0), 0.0);
         assert_eq!(contact_time(&[0.999, 0.0], &[1.0, 0.0], 1.0), f64::INFINITY);
+    }
+
+    proptest::proptest! {
+        #[test]
+        fn the_filter_lets_through_every_pair_that_touches_before_the_horizon(
+            dr in proptest::array::uniform3(-3.0f64..3.0),
+            dv in proptest::array::uniform3(-3.0f64..3.0),
+            contact in 0.1f64..2.0,
+            horizon in proptest::prop_oneof![0.0f64..5.0, proptest::strategy::Just(f64::INFINITY)],
+        ) {
+            if contact_time_before(&dr, &dv, contact, horizon) < horizon {
+                proptest::prop_assert!(may_touch_before(&dr, &dv, contact, horizon));
+            }
+        }
+    }
+
+    #[test]
+    fn the_filter_rejects_receding_and_missing_pairs_and_keeps_overlaps() {
+        assert!(!may_touch_before(
+            &[3.0, 0.0],
+            &[2.0, 0.0],
+            1.0,
+            f64::INFINITY
+        ));
+        assert!(!may_touch_before(
+            &[3.0, 1.5],
+            &[-1.0, 0.0],
+            1.0,
+            f64::INFINITY
+        ));
+        // Would touch at t = 1, but not before the horizon 0.1 (bound: c / −2b = 8 / 12).
+        assert!(!may_touch_before(&[3.0, 0.0], &[-2.0, 0.0], 1.0, 0.1));
+        assert!(may_touch_before(&[3.0, 0.0], &[-2.0, 0.0], 1.0, 2.0));
+        assert!(may_touch_before(&[0.999, 0.0], &[-1.0, 0.0], 1.0, 0.5));
     }
 
     #[test]

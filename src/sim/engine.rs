@@ -10,7 +10,9 @@ use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
 use super::cells::{Grid, NONE};
-use super::collide::{CollapseGuard, CollisionRule, bounce, contact_time_before, merge};
+use super::collide::{
+    CollapseGuard, CollisionRule, bounce, contact_time_before, may_touch_before, merge,
+};
 use super::config::SimConfig;
 use super::init::{self, Placement};
 use super::queue::EventQueue;
@@ -624,7 +626,9 @@ impl<const D: usize> Simulation<D> {
     ///
     /// The neighbours' bodies are mostly cache misses, so the scan first collects the candidates
     /// and asks for all their cache lines at once, then computes: the misses overlap instead of
-    /// queueing one behind the other.
+    /// queueing one behind the other. The computing is in two passes: a branch-free filter over
+    /// all candidates (whether a pair approaches and can touch is a coin toss that a branch
+    /// would mispredict half the time), then exact times for the few it lets through.
     fn scan_cells(&mut self, i: usize, cells: &[u32]) {
         const CHUNK: usize = 64;
         let (mut best, mut partner) = {
@@ -634,7 +638,21 @@ impl<const D: usize> Simulation<D> {
         let mut candidates = [0u32; CHUNK];
         let mut count = 0;
         let mut evaluate = |sim: &Self, candidates: &[u32]| {
+            let bi = &sim.bodies[i];
+            let ri = add_scaled(&bi.pos, sim.time - bi.time, &bi.vel);
+            let horizon = best - sim.time;
+            let mut close = [0u32; CHUNK];
+            let mut n_close = 0;
             for &k in candidates {
+                let bk = &sim.bodies[k as usize];
+                let rk = add_scaled(&bk.pos, sim.time - bk.time, &bk.vel);
+                let dr = minimum_image(sub(&rk, &ri), sim.box_len);
+                let dv = sub(&bk.vel, &bi.vel);
+                close[n_close] = k;
+                n_close +=
+                    may_touch_before(&dr, &dv, 0.5 * (bi.diameter + bk.diameter), horizon) as usize;
+            }
+            for &k in &close[..n_close] {
                 let t = sim.pair_time(i, k as usize, best);
                 if t < best {
                     best = t;
