@@ -660,23 +660,35 @@ impl<const D: usize> Simulation<D> {
                 }
             }
         };
+        // The cell lists are walked all at once, one member of each per round, with the lists
+        // that ended dropped without a branch: how many members a cell holds is as random as
+        // the coin toss above, and a walk list by list mispredicts the end of nearly every one.
+        let mut cursors = [NONE; 27];
+        let mut live = 0;
         for &c in cells {
-            let mut k = self.grid.head[c as usize];
-            while k != NONE {
-                if k as usize != i {
-                    // A body need not start a cache line: ask for the line of its last field too.
-                    let body = &self.bodies[k as usize];
-                    prefetch(body);
-                    prefetch(&body.diameter);
-                    candidates[count] = k;
-                    count += 1;
-                    if count == CHUNK {
-                        evaluate(self, &candidates);
-                        count = 0;
-                    }
-                }
-                k = self.grid.next[k as usize];
+            let k = self.grid.head[c as usize];
+            cursors[live] = k;
+            live += (k != NONE) as usize;
+        }
+        while live > 0 {
+            if count + live > CHUNK {
+                evaluate(self, &candidates[..count]);
+                count = 0;
             }
+            let mut still = 0;
+            for a in 0..live {
+                let k = cursors[a];
+                // A body need not start a cache line: ask for the line of its last field too.
+                let body = &self.bodies[k as usize];
+                prefetch(body);
+                prefetch(&body.diameter);
+                candidates[count] = k;
+                count += (k as usize != i) as usize;
+                let next = self.grid.next[k as usize];
+                cursors[still] = next;
+                still += (next != NONE) as usize;
+            }
+            live = still;
         }
         evaluate(self, &candidates[..count]);
         let partner_count = self.predictions[partner as usize].count;
