@@ -700,7 +700,8 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// When `i` next leaves its cell, and through which wall.
+    /// When `i` next leaves its cell, and through which wall. Without branches: the signs of
+    /// the velocity components are random.
     #[inline(always)]
     fn crossing(&self, i: usize) -> (f64, u8) {
         let b = &self.bodies[i];
@@ -708,16 +709,22 @@ impl<const D: usize> Simulation<D> {
         let (mut best, mut code) = (f64::INFINITY, 0u8);
         for (k, &c) in coord.iter().enumerate() {
             let v = b.vel[k];
-            if v == 0.0 {
-                continue;
-            }
             let (lower, upper) = self.grid.walls(c);
-            let wall = if v > 0.0 { upper } else { lower };
-            let dt = (wall - b.pos[k]) / v;
-            if dt < best {
-                best = dt;
-                code = (2 * k) as u8 + (v > 0.0) as u8;
-            }
+            let forward = v > 0.0;
+            let wall = if forward { upper } else { lower };
+            // At rest along this axis it never crosses (the quotient would be ±∞ or NaN).
+            let dt = if v == 0.0 {
+                f64::INFINITY
+            } else {
+                (wall - b.pos[k]) / v
+            };
+            let earlier = dt < best;
+            best = if earlier { dt } else { best };
+            code = if earlier {
+                (2 * k) as u8 + forward as u8
+            } else {
+                code
+            };
         }
         ((b.time + best.max(0.0)).max(self.time), code)
     }
