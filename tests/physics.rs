@@ -269,6 +269,85 @@ fn a_merge_that_overlaps_a_third_sphere_swallows_it_at_once() {
     assert!((survivor.mass - 3.0).abs() < 1e-12);
 }
 
+/// Runs an elastic system of the given particles and checks that no collision was missed or
+/// mistimed: energy kept to round-off, no overlap, every collision at contact.
+fn misses_no_collision<const D: usize>(box_len: f64, particles: Vec<clump::sim::Particle<D>>) {
+    let elastic = CollisionRule::Restitution {
+        e: 1.0,
+        guard: CollapseGuard::default(),
+    };
+    let mut sim = Simulation::<D>::from_particles(box_len, elastic, particles).unwrap();
+    let e0 = sim.kinetic_energy();
+    sim.advance_collisions(20_000).unwrap();
+    let drift = (sim.kinetic_energy() - e0).abs() / e0;
+    assert!(drift < 1e-11, "L = {box_len}: energy drift {drift:e}");
+    let overlap = sim.max_overlap();
+    assert!(overlap < 1e-9, "L = {box_len}: overlap {overlap:e}");
+    let worst = sim.counters().worst_contact_error;
+    assert!(
+        worst < 1e-9,
+        "L = {box_len}: a collision {worst:e} off contact"
+    );
+}
+
+/// `n` unit spheres per side on a cubic lattice filling the box, with scrambled velocities.
+fn lattice<const D: usize>(box_len: f64, n: usize) -> Vec<clump::sim::Particle<D>> {
+    (0..n.pow(D as u32))
+        .map(|index| {
+            let mut digits = index;
+            let pos = std::array::from_fn(|_| {
+                let x = (digits % n) as f64 + 0.5;
+                digits /= n;
+                x * box_len / n as f64
+            });
+            let k = index as f64 + 1.0;
+            clump::sim::Particle {
+                pos,
+                vel: std::array::from_fn(|axis| (1.7 * k + axis as f64).sin()),
+                diameter: 1.0,
+                mass: 1.0,
+            }
+        })
+        .collect()
+}
+
+/// Boxes under four cells wide are a single cell, where the nearest image of a pair changes
+/// between its collisions (with three cells it did so unseen, and 4 discs in a box of 3.3 met
+/// 2.2 diameters apart); a single cell of many discs also runs every scan through several of its
+/// fixed-size chunks.
+#[test]
+fn small_boxes_miss_no_collision() {
+    for box_len in [2.5, 3.3, 4.2] {
+        misses_no_collision::<2>(box_len, lattice(box_len, 2));
+        misses_no_collision::<3>(box_len, lattice(box_len, 2));
+    }
+    misses_no_collision::<1>(2.5, lattice(2.5, 2));
+    misses_no_collision::<2>(3.3, lattice(3.3, 3));
+    let mut crowd = vec![clump::sim::Particle {
+        pos: [1.0, 1.0],
+        vel: [0.1, -0.2],
+        diameter: 0.7,
+        mass: 5.0,
+    }];
+    for (k, (a, b)) in (0..12)
+        .flat_map(|a| (0..12).map(move |b| (a, b)))
+        .enumerate()
+    {
+        let pos = [(a as f64 + 0.5) / 6.0, (b as f64 + 0.5) / 6.0];
+        if (pos[0] - 1.0).hypot(pos[1] - 1.0) > 0.4 {
+            let k = k as f64;
+            crowd.push(clump::sim::Particle {
+                pos,
+                vel: [(1.7 * k).sin(), (2.3 * k).cos()],
+                diameter: 0.03,
+                mass: 1.0,
+            });
+        }
+    }
+    assert!(crowd.len() > 2 * 64);
+    misses_no_collision::<2>(2.0, crowd);
+}
+
 #[test]
 fn pairs_collide_across_the_periodic_boundary() {
     fn check<const D: usize>() {

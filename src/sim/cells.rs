@@ -1,7 +1,9 @@
 //! Cell lists on the periodic box. A cell side is at least the largest contact distance, so every
 //! pair that can touch before one of them leaves its cell lies in neighbouring cells. A box too
-//! small for three cells per side is treated as one cell (all pairs neighbours), since with two
-//! the neighbours on either side would be the same cell twice.
+//! small for four cells per side is treated as one cell (all pairs neighbours): with three, two
+//! neighbours can be more than half a box apart along an axis, so that the nearest image of the
+//! pair changes while both stay in their cells and the prediction made with the old one is wrong
+//! (the engine times a one-cell box over every image instead).
 
 use super::vector::Vector;
 
@@ -26,7 +28,7 @@ impl<const D: usize> Grid<D> {
     /// An empty grid for `capacity` particles with cells of side at least `min_side`.
     pub fn new(box_len: f64, min_side: f64, capacity: usize) -> Self {
         let fit = (box_len / min_side).floor();
-        let cells_per_side = if fit >= 3.0 { fit as usize } else { 1 };
+        let cells_per_side = if fit >= 4.0 { fit as usize } else { 1 };
         Self {
             cells_per_side,
             side: box_len / cells_per_side as f64,

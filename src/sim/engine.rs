@@ -602,6 +602,31 @@ impl<const D: usize> Simulation<D> {
             )
     }
 
+    /// [`Self::pair_time`] in a one-cell box, where the nearest image of a pair can change
+    /// between two of its predictions. Each particle is predicted afresh whenever it has moved a
+    /// quarter box along an axis (see [`Self::crossing`]), so over the life of a prediction a
+    /// separation moves by less than half a box per axis: the contact is with the nearest image
+    /// at the time of the prediction or with one of its neighbours, 3^D images in all.
+    #[inline(never)]
+    fn pair_time_any_image(&self, i: usize, k: usize, best: f64) -> f64 {
+        let nearest = self.separation_now(i, k);
+        let (bi, bk) = (&self.bodies[i], &self.bodies[k]);
+        let dv = sub(&bk.vel, &bi.vel);
+        let contact = 0.5 * (bi.diameter + bk.diameter);
+        let earliest = (0..3usize.pow(D as u32))
+            .map(|image| {
+                let mut dr = nearest;
+                let mut digits = image;
+                for x in &mut dr {
+                    *x += ((digits % 3) as f64 - 1.0) * self.box_len;
+                    digits /= 3;
+                }
+                contact_time_before(&dr, &dv, contact, best - self.time)
+            })
+            .fold(f64::INFINITY, f64::min);
+        self.time + earliest
+    }
+
     #[inline(always)]
     fn for_each_in_cells(&self, cells: &[u32], mut f: impl FnMut(usize)) {
         for &c in cells {
@@ -638,6 +663,16 @@ impl<const D: usize> Simulation<D> {
         let mut candidates = [0u32; CHUNK];
         let mut count = 0;
         let mut evaluate = |sim: &Self, candidates: &[u32]| {
+            if sim.grid.cells_per_side == 1 {
+                for &k in candidates {
+                    let t = sim.pair_time_any_image(i, k as usize, best);
+                    if t < best {
+                        best = t;
+                        partner = k;
+                    }
+                }
+                return;
+            }
             let bi = &sim.bodies[i];
             let ri = add_scaled(&bi.pos, sim.time - bi.time, &bi.vel);
             let horizon = best - sim.time;
@@ -705,6 +740,13 @@ impl<const D: usize> Simulation<D> {
     #[inline(always)]
     fn crossing(&self, i: usize) -> (f64, u8) {
         let b = &self.bodies[i];
+        if self.grid.cells_per_side == 1 {
+            // No cell to leave: the event is the next fresh prediction, once the particle has
+            // moved a quarter box along an axis (see `earliest_contact_of_any_image`).
+            let speed = b.vel.iter().fold(0.0, |s: f64, v| s.max(v.abs()));
+            let dt = 0.25 * self.box_len / speed;
+            return ((b.time + dt).max(self.time), 0);
+        }
         let coord = &self.grid.coord[i];
         let (mut best, mut code) = (f64::INFINITY, 0u8);
         for (k, &c) in coord.iter().enumerate() {
@@ -731,6 +773,13 @@ impl<const D: usize> Simulation<D> {
 
     /// Predicts `i`'s next event from scratch and files it.
     fn predict(&mut self, i: usize) {
+        if self.grid.cells_per_side == 1 {
+            // No crossing puts it back into the box: it is put back at every prediction, and
+            // strays less than a quarter box outside until the next.
+            let box_len = self.box_len;
+            let b = &mut self.bodies[i];
+            b.pos = b.pos.map(|x| x.rem_euclid(box_len));
+        }
         let p = &mut self.predictions[i];
         p.collision_time = f64::INFINITY;
         p.partner = i as u32;
@@ -750,6 +799,10 @@ impl<const D: usize> Simulation<D> {
     fn cross(&mut self, i: usize) {
         self.counters.cell_crossings += 1;
         self.advance_body(i);
+        if self.grid.cells_per_side == 1 {
+            self.predict(i);
+            return;
+        }
         let code = self.predictions[i].crossing;
         let (axis, forward) = ((code / 2) as usize, code % 2 == 1);
         let old = self.grid.coord[i];
