@@ -742,7 +742,7 @@ impl<const D: usize> Simulation<D> {
         let b = &self.bodies[i];
         if self.grid.cells_per_side == 1 {
             // No cell to leave: the event is the next fresh prediction, once the particle has
-            // moved a quarter box along an axis (see `earliest_contact_of_any_image`).
+            // moved a quarter box along an axis (see `pair_time_any_image`).
             let speed = b.vel.iter().fold(0.0, |s: f64, v| s.max(v.abs()));
             let dt = 0.25 * self.box_len / speed;
             return ((b.time + dt).max(self.time), 0);
