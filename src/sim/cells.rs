@@ -40,6 +40,12 @@ impl<const D: usize> Grid<D> {
         }
     }
 
+    /// A box too small for a real grid: every pair is a neighbour pair (see the module's note).
+    #[inline(always)]
+    pub fn is_single_cell(&self) -> bool {
+        self.cells_per_side == 1
+    }
+
     #[inline(always)]
     pub fn index(&self, coord: &[u32; D]) -> usize {
         let mut index = 0;
@@ -106,7 +112,7 @@ impl<const D: usize> Grid<D> {
     /// The 3^D cells around `coord` (or the single cell of a one-cell grid).
     pub fn neighbourhood(&self, coord: &[u32; D]) -> CellSet {
         let mut set = ([0; 27], 0);
-        if self.cells_per_side == 1 {
+        if self.is_single_cell() {
             set.0[0] = 0;
             set.1 = 1;
             return set;
@@ -119,7 +125,7 @@ impl<const D: usize> Grid<D> {
     /// along `axis` (forward if `forward`): the far layer of its new neighbourhood.
     pub fn new_layer(&self, coord: &[u32; D], axis: usize, forward: bool) -> CellSet {
         let mut set = ([0; 27], 0);
-        if self.cells_per_side == 1 {
+        if self.is_single_cell() {
             return set;
         }
         let mut far = *coord;

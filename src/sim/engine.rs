@@ -390,8 +390,16 @@ impl<const D: usize> Simulation<D> {
 
     /// The position of body `i` at the current time, wrapped into the box.
     fn position_now(&self, i: usize) -> Vector<D> {
+        self.unwrapped_position_now(i)
+            .map(|x| x.rem_euclid(self.box_len))
+    }
+
+    /// The position of body `i` at the current time, not wrapped: outside the box by at most
+    /// what it moved since its last update.
+    #[inline(always)]
+    fn unwrapped_position_now(&self, i: usize) -> Vector<D> {
         let b = &self.bodies[i];
-        add_scaled(&b.pos, self.time - b.time, &b.vel).map(|x| x.rem_euclid(self.box_len))
+        add_scaled(&b.pos, self.time - b.time, &b.vel)
     }
 
     /// Every live particle at the current time.
@@ -582,10 +590,14 @@ impl<const D: usize> Simulation<D> {
     /// r_k − r_i at the current time, nearest image.
     #[inline(always)]
     fn separation_now(&self, i: usize, k: usize) -> Vector<D> {
-        let (bi, bk) = (&self.bodies[i], &self.bodies[k]);
-        let ri = add_scaled(&bi.pos, self.time - bi.time, &bi.vel);
-        let rk = add_scaled(&bk.pos, self.time - bk.time, &bk.vel);
-        minimum_image(sub(&rk, &ri), self.box_len)
+        self.separation_from(&self.unwrapped_position_now(i), k)
+    }
+
+    /// r_k − r at the current time, nearest image, for `r` an unwrapped position now: the scan
+    /// computes `r` once for all of a particle's neighbours.
+    #[inline(always)]
+    fn separation_from(&self, r: &Vector<D>, k: usize) -> Vector<D> {
+        minimum_image(sub(&self.unwrapped_position_now(k), r), self.box_len)
     }
 
     #[inline(always)]
@@ -663,7 +675,9 @@ impl<const D: usize> Simulation<D> {
         let mut candidates = [0u32; CHUNK];
         let mut count = 0;
         let mut evaluate = |sim: &Self, candidates: &[u32]| {
-            if sim.grid.cells_per_side == 1 {
+            // The filter looks at the nearest image only: a single cell times every candidate
+            // over every image instead.
+            if sim.grid.is_single_cell() {
                 for &k in candidates {
                     let t = sim.pair_time_any_image(i, k as usize, best);
                     if t < best {
@@ -674,14 +688,13 @@ impl<const D: usize> Simulation<D> {
                 return;
             }
             let bi = &sim.bodies[i];
-            let ri = add_scaled(&bi.pos, sim.time - bi.time, &bi.vel);
+            let ri = sim.unwrapped_position_now(i);
             let horizon = best - sim.time;
             let mut close = [0u32; CHUNK];
             let mut n_close = 0;
             for &k in candidates {
                 let bk = &sim.bodies[k as usize];
-                let rk = add_scaled(&bk.pos, sim.time - bk.time, &bk.vel);
-                let dr = minimum_image(sub(&rk, &ri), sim.box_len);
+                let dr = sim.separation_from(&ri, k as usize);
                 let dv = sub(&bk.vel, &bi.vel);
                 close[n_close] = k;
                 n_close +=
@@ -740,7 +753,7 @@ impl<const D: usize> Simulation<D> {
     #[inline(always)]
     fn crossing(&self, i: usize) -> (f64, u8) {
         let b = &self.bodies[i];
-        if self.grid.cells_per_side == 1 {
+        if self.grid.is_single_cell() {
             // No cell to leave: the event is the next fresh prediction, once the particle has
             // moved a quarter box along an axis (see `pair_time_any_image`).
             let speed = b.vel.iter().fold(0.0, |s: f64, v| s.max(v.abs()));
@@ -773,7 +786,7 @@ impl<const D: usize> Simulation<D> {
 
     /// Predicts `i`'s next event from scratch and files it.
     fn predict(&mut self, i: usize) {
-        if self.grid.cells_per_side == 1 {
+        if self.grid.is_single_cell() {
             // No crossing puts it back into the box: it is put back at every prediction, and
             // strays less than a quarter box outside until the next.
             let box_len = self.box_len;
@@ -799,7 +812,7 @@ impl<const D: usize> Simulation<D> {
     fn cross(&mut self, i: usize) {
         self.counters.cell_crossings += 1;
         self.advance_body(i);
-        if self.grid.cells_per_side == 1 {
+        if self.grid.is_single_cell() {
             self.predict(i);
             return;
         }
