@@ -12,11 +12,6 @@ use std::alloc::{GlobalAlloc, Layout, System};
 /// The system allocator, with huge pages requested for every allocation that spans one.
 pub struct HugePageAllocator;
 
-const HUGE_PAGE: usize = 2 << 20;
-
-/// Smaller allocations are left alone: a huge page for them would mostly hold other data.
-const MIN_SIZE: usize = 2 * HUGE_PAGE;
-
 // SAFETY: every call is forwarded to the system allocator unchanged; the advice only changes
 // how the kernel backs pages of memory this allocation owns.
 unsafe impl GlobalAlloc for HugePageAllocator {
@@ -48,13 +43,16 @@ unsafe impl GlobalAlloc for HugePageAllocator {
 }
 
 /// Asks for huge pages on the whole huge pages inside the block; a hint, so a refusal is ignored.
+#[cfg(target_os = "linux")]
 fn advise_huge_pages(block: *mut u8, size: usize) {
+    const HUGE_PAGE: usize = 2 << 20;
+    // Smaller allocations are left alone: a huge page for them would mostly hold other data.
+    const MIN_SIZE: usize = 2 * HUGE_PAGE;
     if block.is_null() || size < MIN_SIZE {
         return;
     }
     let start = (block as usize).next_multiple_of(HUGE_PAGE);
     let end = (block as usize + size) & !(HUGE_PAGE - 1);
-    #[cfg(target_os = "linux")]
     if end > start {
         // SAFETY: the range lies inside memory this allocation owns; MADV_HUGEPAGE changes
         // neither its contents nor its validity.
@@ -62,6 +60,8 @@ fn advise_huge_pages(block: *mut u8, size: usize) {
             libc::madvise(start as *mut libc::c_void, end - start, libc::MADV_HUGEPAGE);
         }
     }
-    #[cfg(not(target_os = "linux"))]
-    let _ = (start, end);
 }
+
+/// Elsewhere there is no such advice to give.
+#[cfg(not(target_os = "linux"))]
+fn advise_huge_pages(_block: *mut u8, _size: usize) {}
