@@ -9,21 +9,8 @@ use super::vector::{Vector, add_scaled, dot, norm2};
 /// never let one sphere pass through another.
 #[inline(always)]
 pub fn contact_time<const D: usize>(dr: &Vector<D>, dv: &Vector<D>, contact: f64) -> f64 {
-    let b = dot(dr, dv);
-    if b >= 0.0 {
-        return f64::INFINITY;
-    }
-    let c = norm2(dr) - contact * contact;
-    if c <= 0.0 {
-        return 0.0;
-    }
-    let a = norm2(dv);
-    let discriminant = b * b - a * c;
-    if discriminant <= 0.0 {
-        return f64::INFINITY;
-    }
-    // The root c / (−b + √disc) equals (−b − √disc)/a but loses no digits when a·c ≪ b².
-    c / (discriminant.sqrt() - b)
+    // With no horizon the bound never cuts: the same branches, the same root.
+    contact_time_before(dr, dv, contact, f64::INFINITY)
 }
 
 /// Like [`contact_time`], but any time not below `horizon` may come back as infinity: the
@@ -56,6 +43,7 @@ pub fn contact_time_before<const D: usize>(
     if discriminant <= 0.0 {
         return f64::INFINITY;
     }
+    // The root c / (−b + √disc) equals (−b − √disc)/a but loses no digits when a·c ≪ b².
     c / (discriminant.sqrt() - b)
 }
 
