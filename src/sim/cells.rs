@@ -138,31 +138,35 @@ impl<const D: usize> Grid<D> {
     /// the first axis varies fastest, so that the cells come in memory order row by row.
     #[inline(always)]
     fn collect_block(&self, centre: &[u32; D], fixed: Option<usize>, set: &mut CellSet) {
-        // Built axis by axis: the block so far, repeated at the three offsets of the next axis.
-        set.0[0] = 0;
-        set.1 = 1;
+        // A product of per-axis choices, each axis's part of the index computed once; unused
+        // axes (d < 3) take the single choice 0. Fixed-length loops, so that the full
+        // neighbourhood unrolls: it is built at every prediction.
+        let mut parts = [[0u32; 3]; 3];
+        let mut choices = [1usize; 3];
         let mut stride = 1u32;
         for (k, &c) in centre.iter().enumerate() {
-            let len = set.1;
-            if Some(k) == fixed {
-                for index in &mut set.0[..len] {
-                    *index += c * stride;
-                }
+            parts[k] = if Some(k) == fixed {
+                [c * stride; 3]
             } else {
-                let offsets = [
+                choices[k] = 3;
+                [
                     self.step(c, false) * stride,
                     c * stride,
                     self.step(c, true) * stride,
-                ];
-                for (copy, offset) in offsets.into_iter().enumerate().rev() {
-                    for m in 0..len {
-                        set.0[copy * len + m] = set.0[m] + offset;
-                    }
-                }
-                set.1 = 3 * len;
-            }
+                ]
+            };
             stride *= self.cells_per_side as u32;
         }
+        let mut len = 0;
+        for &z in &parts[2][..choices[2]] {
+            for &y in &parts[1][..choices[1]] {
+                for &x in &parts[0][..choices[0]] {
+                    set.0[len] = x + y + z;
+                    len += 1;
+                }
+            }
+        }
+        set.1 = len;
     }
 
     /// Empties every cell and makes room for `capacity` particles, keeping the cell layout.
