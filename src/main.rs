@@ -1,13 +1,13 @@
 use std::process::ExitCode;
 
 use clap::Parser;
+use clump::allocator::EngineAllocator;
 use clump::cli::run::Interrupted;
 use clump::cli::{Cli, Command, UsageError, analyze, bench, paper, render, run};
 use clump::explorer::{self, ExploreArgs};
-use clump::huge_pages::HugePageAllocator;
 
 #[global_allocator]
-static ALLOCATOR: HugePageAllocator = HugePageAllocator;
+static ALLOCATOR: EngineAllocator = EngineAllocator;
 
 fn main() -> ExitCode {
     let cli = Cli::parse();

@@ -15,6 +15,7 @@ use super::collide::{
 };
 use super::config::SimConfig;
 use super::init::{self, Placement};
+use super::prefetch;
 use super::queue::EventQueue;
 use super::vector::{Vector, add_scaled, dot, minimum_image, norm2, sub};
 use crate::snapshot::Snapshot;
@@ -53,20 +54,6 @@ const NO_PREDICTION: Prediction = Prediction {
     count: 0,
     crossing: 0,
 };
-
-/// Asks for the cache line holding `value` without waiting for it.
-#[inline(always)]
-fn prefetch<T>(value: &T) {
-    #[cfg(target_arch = "x86_64")]
-    // SAFETY: a prefetch is only a hint; it never faults, whatever the address.
-    unsafe {
-        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-            (value as *const T).cast(),
-        );
-    }
-    #[cfg(not(target_arch = "x86_64"))]
-    let _ = value;
-}
 
 /// A particle as given to or read from the engine.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -559,10 +546,10 @@ impl<const D: usize> Simulation<D> {
         // Ask now for what the next event will read first, so that its misses overlap this
         // event's work.
         if let Some(n) = self.queue.runner_up() {
-            prefetch(&self.bodies[n]);
-            prefetch(&self.bodies[n].diameter);
+            self.prefetch_body(n);
             prefetch(&self.predictions[n]);
             prefetch(&self.grid.coord[n]);
+            self.queue.prefetch_entry(n);
         }
         let p = self.predictions[i];
         if p.crossing_time <= p.collision_time {
@@ -576,6 +563,17 @@ impl<const D: usize> Simulation<D> {
             self.counters.stale_events += 1;
             self.predict(i);
             Ok(())
+        }
+    }
+
+    /// Asks for the cache lines of body `k`. A body whose size divides a line lies within one
+    /// (the binary's allocator aligns large arrays to lines); others may reach into the next.
+    #[inline(always)]
+    fn prefetch_body(&self, k: usize) {
+        let body = &self.bodies[k];
+        prefetch(body);
+        if 64 % std::mem::size_of::<Body<D>>() != 0 {
+            prefetch(&body.diameter);
         }
     }
 
@@ -726,10 +724,7 @@ impl<const D: usize> Simulation<D> {
             let mut still = 0;
             for a in 0..live {
                 let k = cursors[a];
-                // A body need not start a cache line: ask for the line of its last field too.
-                let body = &self.bodies[k as usize];
-                prefetch(body);
-                prefetch(&body.diameter);
+                self.prefetch_body(k as usize);
                 candidates[count] = k;
                 count += (k as usize != i) as usize;
                 let next = self.grid.next[k as usize];

@@ -16,6 +16,20 @@ pub use engine::{Counters, Particle, SimError, Simulation};
 
 use crate::snapshot::Snapshot;
 
+/// Asks for the cache line holding `value` without waiting for it.
+#[inline(always)]
+pub(crate) fn prefetch<T>(value: &T) {
+    #[cfg(target_arch = "x86_64")]
+    // SAFETY: a prefetch is only a hint; it never faults, whatever the address.
+    unsafe {
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
+            (value as *const T).cast(),
+        );
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    let _ = value;
+}
+
 /// A simulation of any dimension.
 #[derive(serde::Serialize, serde::Deserialize)]
 pub enum AnySimulation {

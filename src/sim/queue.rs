@@ -20,13 +20,20 @@ const BUCKETS_PER_PARTICLE: usize = 1;
 /// about this many events per bucket there.
 const EVENTS_PER_BUCKET: f64 = 2.0;
 
+/// A particle's event and its place in the queue, together: filing and unfiling one touches
+/// one cache line for it instead of four.
+#[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
+struct Entry {
+    time: f64,
+    /// Heap slot, or one of the marks above.
+    place: u32,
+    next: u32,
+    prev: u32,
+}
+
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
 pub struct EventQueue {
-    time: Vec<f64>,
-    /// Heap slot, or one of the marks above.
-    place: Vec<u32>,
-    next: Vec<u32>,
-    prev: Vec<u32>,
+    entries: Vec<Entry>,
     /// First particle of each bucket's list.
     bucket_head: Vec<u32>,
     overflow_head: u32,
@@ -66,10 +73,15 @@ impl EventQueue {
         };
         let buckets = (n * BUCKETS_PER_PARTICLE).max(1).next_power_of_two();
         let mut queue = Self {
-            time: vec![f64::INFINITY; n],
-            place: vec![NEVER; n],
-            next: vec![NIL; n],
-            prev: vec![NIL; n],
+            entries: vec![
+                Entry {
+                    time: f64::INFINITY,
+                    place: NEVER,
+                    next: NIL,
+                    prev: NIL,
+                };
+                n
+            ],
             bucket_head: vec![NIL; buckets],
             overflow_head: NIL,
             heap: Vec::new(),
@@ -83,7 +95,7 @@ impl EventQueue {
             in_overflow: 0,
         };
         for (i, &t) in times.iter().enumerate() {
-            queue.time[i] = t;
+            queue.entries[i].time = t;
             queue.file(i);
         }
         queue.fill_heap();
@@ -112,15 +124,24 @@ impl EventQueue {
         }
     }
 
+    /// Asks for `particle`'s entry, which its next update will touch (both ends: an entry
+    /// may straddle two cache lines).
+    #[inline(always)]
+    pub fn prefetch_entry(&self, particle: usize) {
+        let entry = &self.entries[particle];
+        super::prefetch(entry);
+        super::prefetch(&entry.prev);
+    }
+
     pub fn time_of(&self, particle: usize) -> f64 {
-        self.time[particle]
+        self.entries[particle].time
     }
 
     /// Changes a particle's event time.
     #[inline]
     pub fn update(&mut self, particle: usize, time: f64) {
         self.unfile(particle);
-        self.time[particle] = time;
+        self.entries[particle].time = time;
         self.file(particle);
         if self.heap.is_empty() {
             self.fill_heap();
@@ -130,7 +151,8 @@ impl EventQueue {
         // present spread; afterwards at most half lie beyond the turn (which spans at least
         // twice their mean distance ahead), so the rebuild waits for the scale to grow again.
         if 4 * self.in_overflow > 3 * (self.heap.len() + self.in_buckets + self.in_overflow) {
-            *self = Self::new(&self.time);
+            let times: Vec<f64> = self.entries.iter().map(|e| e.time).collect();
+            *self = Self::new(&times);
         }
     }
 
@@ -148,9 +170,9 @@ impl EventQueue {
     /// Puts `i` where its time says (heap, bucket, overflow, or nowhere).
     #[inline(always)]
     fn file(&mut self, i: usize) {
-        let t = self.time[i];
+        let t = self.entries[i].time;
         if t == f64::INFINITY {
-            self.place[i] = NEVER;
+            self.entries[i].place = NEVER;
             return;
         }
         let index = self.index_of(t);
@@ -161,33 +183,33 @@ impl EventQueue {
             let head = self.bucket_head[b];
             self.link(i, head);
             self.bucket_head[b] = i as u32;
-            self.place[i] = IN_BUCKET;
+            self.entries[i].place = IN_BUCKET;
             self.in_buckets += 1;
         } else {
             let head = self.overflow_head;
             self.link(i, head);
             self.overflow_head = i as u32;
-            self.place[i] = IN_OVERFLOW;
+            self.entries[i].place = IN_OVERFLOW;
             self.in_overflow += 1;
         }
     }
 
     #[inline(always)]
     fn link(&mut self, i: usize, head: u32) {
-        self.next[i] = head;
-        self.prev[i] = NIL;
+        self.entries[i].next = head;
+        self.entries[i].prev = NIL;
         if head != NIL {
-            self.prev[head as usize] = i as u32;
+            self.entries[head as usize].prev = i as u32;
         }
     }
 
     /// Takes `i` out of wherever it is.
     #[inline(always)]
     fn unfile(&mut self, i: usize) {
-        match self.place[i] {
+        match self.entries[i].place {
             NEVER => {}
             IN_BUCKET => {
-                let b = self.bucket_of(self.index_of(self.time[i]));
+                let b = self.bucket_of(self.index_of(self.entries[i].time));
                 self.unlink(i, Head::Bucket(b));
                 self.in_buckets -= 1;
             }
@@ -197,17 +219,17 @@ impl EventQueue {
             }
             slot => self.heap_remove(slot as usize),
         }
-        self.place[i] = NEVER;
+        self.entries[i].place = NEVER;
     }
 
     #[inline(always)]
     fn unlink(&mut self, i: usize, head: Head) {
-        let (prev, next) = (self.prev[i], self.next[i]);
+        let (prev, next) = (self.entries[i].prev, self.entries[i].next);
         if next != NIL {
-            self.prev[next as usize] = prev;
+            self.entries[next as usize].prev = prev;
         }
         if prev != NIL {
-            self.next[prev as usize] = next;
+            self.entries[prev as usize].next = next;
         } else {
             match head {
                 Head::Bucket(b) => self.bucket_head[b] = next,
@@ -227,8 +249,8 @@ impl EventQueue {
                 let mut earliest = u64::MAX;
                 let mut k = self.overflow_head;
                 while k != NIL {
-                    earliest = earliest.min(self.index_of(self.time[k as usize]));
-                    k = self.next[k as usize];
+                    earliest = earliest.min(self.index_of(self.entries[k as usize].time));
+                    k = self.entries[k as usize].next;
                 }
                 self.current = earliest;
                 self.spill_overflow();
@@ -242,9 +264,9 @@ impl EventQueue {
             let mut k = self.bucket_head[b];
             self.bucket_head[b] = NIL;
             while k != NIL {
-                let next = self.next[k as usize];
+                let next = self.entries[k as usize].next;
                 self.in_buckets -= 1;
-                self.heap_push(k as usize, self.time[k as usize]);
+                self.heap_push(k as usize, self.entries[k as usize].time);
                 k = next;
             }
         }
@@ -254,11 +276,11 @@ impl EventQueue {
     fn spill_overflow(&mut self) {
         let mut k = self.overflow_head;
         while k != NIL {
-            let next = self.next[k as usize];
+            let next = self.entries[k as usize].next;
             let i = k as usize;
             // Without an addition to `current`, which may be saturated (u64::MAX) like the
             // indices of the farthest events.
-            let index = self.index_of(self.time[i]);
+            let index = self.index_of(self.entries[i].time);
             if index <= self.current || index - self.current < self.bucket_head.len() as u64 {
                 self.unlink(i, Head::Overflow);
                 self.in_overflow -= 1;
@@ -280,7 +302,7 @@ impl EventQueue {
         if slot < self.heap.len() {
             let old = self.heap[slot].0;
             self.heap[slot] = last;
-            self.place[last.1 as usize] = slot as u32;
+            self.entries[last.1 as usize].place = slot as u32;
             if last.0 < old {
                 self.heap_sift_up(slot);
             } else {
@@ -297,11 +319,11 @@ impl EventQueue {
                 break;
             }
             self.heap[k] = self.heap[parent];
-            self.place[self.heap[k].1 as usize] = k as u32;
+            self.entries[self.heap[k].1 as usize].place = k as u32;
             k = parent;
         }
         self.heap[k] = entry;
-        self.place[entry.1 as usize] = k as u32;
+        self.entries[entry.1 as usize].place = k as u32;
     }
 
     fn heap_sift_down(&mut self, mut k: usize) {
@@ -319,26 +341,20 @@ impl EventQueue {
                 break;
             }
             self.heap[k] = self.heap[child];
-            self.place[self.heap[k].1 as usize] = k as u32;
+            self.entries[self.heap[k].1 as usize].place = k as u32;
             k = child;
         }
         self.heap[k] = entry;
-        self.place[entry.1 as usize] = k as u32;
+        self.entries[entry.1 as usize].place = k as u32;
     }
 
     /// Whether this is a valid queue over particles `0..n`: every particle filed exactly where
     /// its time says, every list and count intact (guards against damaged checkpoints).
     pub fn is_consistent(&self, n: usize) -> bool {
-        let lengths = [
-            self.time.len(),
-            self.place.len(),
-            self.next.len(),
-            self.prev.len(),
-        ];
-        if lengths != [n; 4]
+        if self.entries.len() != n
             || !self.bucket_head.len().is_power_of_two()
             || !(self.inverse_width > 0.0 && self.inverse_width.is_finite())
-            || self.time.iter().any(|t| t.is_nan())
+            || self.entries.iter().any(|e| e.time.is_nan())
         {
             return false;
         }
@@ -347,8 +363,8 @@ impl EventQueue {
             let i = i as usize;
             if i >= n
                 || seen[i]
-                || self.place[i] as usize != slot
-                || self.time[i] != t
+                || self.entries[i].place as usize != slot
+                || self.entries[i].time != t
                 || self.index_of(t) > self.current
                 || (slot > 0 && self.heap[(slot - 1) / 2].0 > t)
             {
@@ -360,16 +376,20 @@ impl EventQueue {
             let (mut k, mut prev, mut count) = (head, NIL, 0);
             while k != NIL {
                 let i = k as usize;
-                if i >= n || seen[i] || self.place[i] != mark || self.prev[i] != prev {
+                if i >= n
+                    || seen[i]
+                    || self.entries[i].place != mark
+                    || self.entries[i].prev != prev
+                {
                     return None;
                 }
-                if !self.time[i].is_finite() || !fits(self.index_of(self.time[i])) {
+                if !self.entries[i].time.is_finite() || !fits(self.index_of(self.entries[i].time)) {
                     return None;
                 }
                 seen[i] = true;
                 count += 1;
                 prev = k;
-                k = self.next[i];
+                k = self.entries[i].next;
             }
             Some(count)
         };
@@ -390,13 +410,14 @@ impl EventQueue {
         };
         in_buckets == self.in_buckets
             && in_overflow == self.in_overflow
-            && (0..n).all(|i| seen[i] || (self.place[i] == NEVER && self.time[i] == f64::INFINITY))
+            && (0..n).all(|i| {
+                seen[i] || (self.entries[i].place == NEVER && self.entries[i].time == f64::INFINITY)
+            })
             && (!self.heap.is_empty() || (self.in_buckets == 0 && self.in_overflow == 0))
     }
 
     pub fn bytes(&self) -> usize {
-        self.time.capacity() * 8
-            + (self.place.capacity() + self.next.capacity() + self.prev.capacity()) * 4
+        self.entries.capacity() * std::mem::size_of::<Entry>()
             + self.bucket_head.capacity() * 4
             + self.heap.capacity() * std::mem::size_of::<(f64, u32)>()
     }
