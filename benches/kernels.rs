@@ -112,7 +112,8 @@ fn cell_neighbourhood(bencher: Bencher) {
     bencher.counter(ItemsCount::new(PAIRS)).bench(|| {
         coords
             .iter()
-            .map(|c| grid.neighbourhood(c).0[26])
+            // Whole, so that the optimiser cannot build only the one cell read.
+            .map(|c| divan::black_box(grid.neighbourhood(c)).0[26])
             .fold(0, u32::wrapping_add)
     });
 }
