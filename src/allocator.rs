@@ -1,7 +1,10 @@
 //! The binary's global allocator: the system allocator, with two changes for large arrays.
 //!
 //! - They start on a cache line. glibc puts large blocks 16 bytes into one, so that every
-//!   64-byte body of the 3D engine straddled two lines and each neighbour read fetched both.
+//!   64-byte body of the 3D engine straddled two lines and each neighbour read fetched both
+//!   (callgrind, 2 MB last-level cache, 3D N = 10⁵: last-level read misses −26%;
+//!   `clump bench --only 1M`, runs in the order without, with, with, without: 2.13, 2.66,
+//!   2.72, 2.18×10⁵ collisions/s).
 //! - Linux backs them with transparent huge pages. The engine's arrays are read at random, one
 //!   cache line per particle touched; with 4 kB pages nearly every such read at N = 10⁶ also
 //!   misses the TLB, and in a virtual machine a page walk is itself several memory reads. Where
