@@ -9,6 +9,9 @@ use super::vector::Vector;
 
 pub const NONE: u32 = u32::MAX;
 
+/// Cells per side of a block of the head array's layout (see `Grid::axis_part`).
+const BLOCK: usize = 4;
+
 /// Up to 3^3 neighbouring cell indices.
 pub type CellSet = ([u32; 27], usize);
 
@@ -33,7 +36,7 @@ impl<const D: usize> Grid<D> {
             cells_per_side,
             side: box_len / cells_per_side as f64,
             box_len,
-            head: vec![NONE; cells_per_side.pow(D as u32)],
+            head: vec![NONE; Self::head_len(cells_per_side)],
             next: vec![NONE; capacity],
             prev: vec![NONE; capacity],
             coord: vec![[0; D]; capacity],
@@ -46,13 +49,41 @@ impl<const D: usize> Grid<D> {
         self.cells_per_side == 1
     }
 
+    /// Cells are stored in blocks of 4^D (4 × 4 × 4 in 3D), the blocks and the cells within
+    /// each in row order: a neighbourhood's 27 heads then lie in about half as many cache
+    /// lines as in plain row order, and re-sorting the particles by cell keeps neighbours
+    /// closer in memory. Each axis adds its own part to the index: with the axis's strides
+    /// between blocks and between cells of a block, from [`Self::strides`].
+    #[inline(always)]
+    fn axis_part(c: u32, (block_stride, cell_stride): (u32, u32)) -> u32 {
+        (c / BLOCK as u32) * block_stride + (c % BLOCK as u32) * cell_stride
+    }
+
+    #[inline(always)]
+    fn strides(&self) -> [(u32, u32); D] {
+        let blocks_per_side = self.cells_per_side.div_ceil(BLOCK) as u32;
+        let mut block_stride = (BLOCK as u32).pow(D as u32);
+        let mut cell_stride = 1;
+        std::array::from_fn(|_| {
+            let axis = (block_stride, cell_stride);
+            block_stride *= blocks_per_side;
+            cell_stride *= BLOCK as u32;
+            axis
+        })
+    }
+
+    /// Heads for `cells_per_side` cells per side, the last blocks padded with cells that no
+    /// coordinate reaches.
+    fn head_len(cells_per_side: usize) -> usize {
+        (cells_per_side.div_ceil(BLOCK) * BLOCK).pow(D as u32)
+    }
+
     #[inline(always)]
     pub fn index(&self, coord: &[u32; D]) -> usize {
-        let mut index = 0;
-        for k in (0..D).rev() {
-            index = index * self.cells_per_side + coord[k] as usize;
-        }
-        index
+        let strides = self.strides();
+        (0..D)
+            .map(|k| Self::axis_part(coord[k], strides[k]) as usize)
+            .sum()
     }
 
     pub fn coord_of(&self, x: &Vector<D>) -> [u32; D] {
@@ -135,7 +166,8 @@ impl<const D: usize> Grid<D> {
     }
 
     /// Every cell within one step of `centre` along each axis except `fixed`, which stays put;
-    /// the first axis varies fastest, so that the cells come in memory order row by row.
+    /// the first axis varies fastest, so that the cells come in memory order as far as the
+    /// blocks of the layout allow.
     #[inline(always)]
     fn collect_block(&self, centre: &[u32; D], fixed: Option<usize>, set: &mut CellSet) {
         // A product of per-axis choices, each axis's part of the index computed once; unused
@@ -143,19 +175,15 @@ impl<const D: usize> Grid<D> {
         // neighbourhood unrolls: it is built at every prediction.
         let mut parts = [[0u32; 3]; 3];
         let mut choices = [1usize; 3];
-        let mut stride = 1u32;
+        let strides = self.strides();
         for (k, &c) in centre.iter().enumerate() {
+            let part = |c| Self::axis_part(c, strides[k]);
             parts[k] = if Some(k) == fixed {
-                [c * stride; 3]
+                [part(c); 3]
             } else {
                 choices[k] = 3;
-                [
-                    self.step(c, false) * stride,
-                    c * stride,
-                    self.step(c, true) * stride,
-                ]
+                [part(self.step(c, false)), part(c), part(self.step(c, true))]
             };
-            stride *= self.cells_per_side as u32;
         }
         let mut len = 0;
         for &z in &parts[2][..choices[2]] {
@@ -180,7 +208,7 @@ impl<const D: usize> Grid<D> {
     /// Whether the lists are well formed for `n` particles: every link in range, every live
     /// particle in the cell its coordinate names. Guards against damaged checkpoints.
     pub fn is_consistent(&self, n: usize, alive: &[bool]) -> bool {
-        let cells = self.cells_per_side.checked_pow(D as u32);
+        let cells = (self.cells_per_side.div_ceil(BLOCK) * BLOCK).checked_pow(D as u32);
         if cells != Some(self.head.len())
             || [self.next.len(), self.prev.len(), self.coord.len()] != [n; 3]
             || !(self.side > 0.0 && self.box_len > 0.0)
