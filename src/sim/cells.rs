@@ -50,9 +50,10 @@ impl<const D: usize> Grid<D> {
     }
 
     /// Cells are stored in blocks of 4^D (4 × 4 × 4 in 3D), the blocks and the cells within
-    /// each in row order: a neighbourhood's 27 heads then lie in about half as many cache
-    /// lines as in plain row order, and re-sorting the particles by cell keeps neighbours
-    /// closer in memory. Each axis adds its own part to the index: with the axis's strides
+    /// each in row order. A block's z-layer of heads is one cache line in 3D, so a
+    /// neighbourhood's 27 heads lie in 3, 6 or 12 lines (6.75 on average) against about 10 in
+    /// plain row order, and re-sorting the particles by cell keeps neighbours closer in
+    /// memory. Each axis adds its own part to the index: with the axis's strides
     /// between blocks and between cells of a block, from [`Self::strides`].
     #[inline(always)]
     fn axis_part(c: u32, (block_stride, cell_stride): (u32, u32)) -> u32 {
