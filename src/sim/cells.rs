@@ -271,6 +271,24 @@ mod tests {
         assert!(v.contains(&(grid.index(&[9, 0, 3]) as u32)));
     }
 
+    /// The blocked layout numbers every cell of a side that is no multiple of the block once,
+    /// within the padded head array.
+    #[test]
+    fn blocked_indices_are_distinct_and_in_range() {
+        let grid = Grid::<3>::new(10.0, 1.0, 0);
+        let mut seen = vec![false; grid.head.len()];
+        for x in 0..10 {
+            for y in 0..10 {
+                for z in 0..10 {
+                    let index = grid.index(&[x, y, z]);
+                    assert!(!seen[index], "cell {x} {y} {z} shares index {index}");
+                    seen[index] = true;
+                }
+            }
+        }
+        assert_eq!(seen.iter().filter(|&&s| s).count(), 1000);
+    }
+
     #[test]
     fn new_layer_is_the_far_face() {
         let grid = Grid::<2>::new(10.0, 1.0, 0);
