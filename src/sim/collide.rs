@@ -27,18 +27,16 @@ pub fn contact_time_before<const D: usize>(
     contact: f64,
     horizon: f64,
 ) -> f64 {
-    let b = dot(dr, dv);
+    let (a, b, c) = contact_quadratic(dr, dv, contact);
     if b >= 0.0 {
         return f64::INFINITY;
     }
-    let c = norm2(dr) - contact * contact;
     if c <= 0.0 {
         return 0.0;
     }
     if c >= -2.0 * b * horizon {
         return f64::INFINITY;
     }
-    let a = norm2(dv);
     let discriminant = b * b - a * c;
     if discriminant <= 0.0 {
         return f64::INFINITY;
@@ -51,7 +49,6 @@ pub fn contact_time_before<const D: usize>(
 /// can, and for some that cannot): approaching, on course to touch, and not ruled out by the
 /// bound. Without branches, so that a scan over many neighbours, most of them receding or
 /// passing by at random, mispredicts nothing; the few pairs it lets through get the exact time.
-/// The terms are computed as in [`contact_time_before`], bit for bit.
 #[inline(always)]
 pub fn may_touch_before<const D: usize>(
     dr: &Vector<D>,
@@ -59,10 +56,20 @@ pub fn may_touch_before<const D: usize>(
     contact: f64,
     horizon: f64,
 ) -> bool {
-    let b = dot(dr, dv);
-    let c = norm2(dr) - contact * contact;
-    let a = norm2(dv);
+    let (a, b, c) = contact_quadratic(dr, dv, contact);
     (b < 0.0) & (c < -2.0 * b * horizon) & (b * b - a * c > 0.0)
+}
+
+/// The contact condition |dr + t dv|² = contact² as a t² + 2b t + c = 0: (a, b, c). One function
+/// for [`contact_time_before`] and its filter [`may_touch_before`], so that both decide on the
+/// same numbers, bit for bit.
+#[inline(always)]
+fn contact_quadratic<const D: usize>(
+    dr: &Vector<D>,
+    dv: &Vector<D>,
+    contact: f64,
+) -> (f64, f64, f64) {
+    (norm2(dv), dot(dr, dv), norm2(dr) - contact * contact)
 }
 
 /// How a contact changes the pair: the model's collision rule.
