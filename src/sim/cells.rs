@@ -36,7 +36,11 @@ impl<const D: usize> Grid<D> {
             cells_per_side,
             side: box_len / cells_per_side as f64,
             box_len,
-            head: vec![NONE; Self::head_len(cells_per_side)],
+            head: vec![
+                NONE;
+                Self::head_len(cells_per_side)
+                    .expect("the cell count overflows the address range")
+            ],
             next: vec![NONE; capacity],
             prev: vec![NONE; capacity],
             coord: vec![[0; D]; capacity],
@@ -74,9 +78,9 @@ impl<const D: usize> Grid<D> {
     }
 
     /// Heads for `cells_per_side` cells per side, the last blocks padded with cells that no
-    /// coordinate reaches.
-    fn head_len(cells_per_side: usize) -> usize {
-        (cells_per_side.div_ceil(BLOCK) * BLOCK).pow(D as u32)
+    /// coordinate reaches; `None` if that many do not fit in memory's address range.
+    fn head_len(cells_per_side: usize) -> Option<usize> {
+        (cells_per_side.div_ceil(BLOCK) * BLOCK).checked_pow(D as u32)
     }
 
     #[inline(always)]
@@ -209,8 +213,7 @@ impl<const D: usize> Grid<D> {
     /// Whether the lists are well formed for `n` particles: every link in range, every live
     /// particle in the cell its coordinate names. Guards against damaged checkpoints.
     pub fn is_consistent(&self, n: usize, alive: &[bool]) -> bool {
-        let cells = (self.cells_per_side.div_ceil(BLOCK) * BLOCK).checked_pow(D as u32);
-        if cells != Some(self.head.len())
+        if Self::head_len(self.cells_per_side) != Some(self.head.len())
             || [self.next.len(), self.prev.len(), self.coord.len()] != [n; 3]
             || !(self.side > 0.0 && self.box_len > 0.0)
         {
