@@ -363,3 +363,31 @@ fn an_uncaught_inelastic_collapse_stops_with_a_message() {
             > 10
     );
 }
+
+/// `clump bench` builds, equilibrates and times its systems; checked in its quick form on the
+/// cheapest, the 1D gases: a row each, with collisions timed, at least one event per collision
+/// (a collision is an event) and the engine's memory counted.
+#[test]
+fn the_benchmark_times_its_one_dimensional_gases() {
+    let result = clump(&["bench", "--quick", "--only", "1d-"]);
+    let stdout = String::from_utf8_lossy(&result.stdout);
+    assert!(
+        result.status.success(),
+        "{}",
+        String::from_utf8_lossy(&result.stderr)
+    );
+    for name in ["1d-elastic-phi0.3", "1d-ggm-e0.8-phi0.3"] {
+        let row = stdout
+            .lines()
+            .find(|line| line.starts_with(name))
+            .unwrap_or_else(|| panic!("no row for {name} in\n{stdout}"));
+        let field = |k: usize| -> f64 { row.split_whitespace().nth(k).unwrap().parse().unwrap() };
+        let (collisions_per_second, events_per_collision, bytes) = (field(2), field(3), field(4));
+        assert!(
+            collisions_per_second.is_finite() && collisions_per_second > 0.0,
+            "{row}"
+        );
+        assert!(events_per_collision >= 1.0, "{row}");
+        assert!(bytes > 0.0, "{row}");
+    }
+}

@@ -34,9 +34,9 @@ struct System {
     t_end: Option<f64>,
 }
 
-/// The speed issue's systems, with the size scaling of the 3D elastic gas at φ = 0.3 (N = 4000
-/// to 10⁶, the sizes of Smallenburg's published scaling).
-const SYSTEMS: [System; 10] = [
+/// The speed issue's systems in every dimension, with the size scaling of the 3D elastic gas at
+/// φ = 0.3 (N = 4000 to 10⁶, the sizes of Smallenburg's published scaling).
+const SYSTEMS: [System; 12] = [
     System {
         name: "3d-elastic-phi0.3",
         model: Model::Ggm,
@@ -77,6 +77,24 @@ const SYSTEMS: [System; 10] = [
         name: "2d-ggm-e0.8-phi0.3",
         model: Model::Ggm,
         dim: 2,
+        phi: 0.3,
+        n: 100_000,
+        e: 0.8,
+        t_end: None,
+    },
+    System {
+        name: "1d-elastic-phi0.3",
+        model: Model::Ggm,
+        dim: 1,
+        phi: 0.3,
+        n: 100_000,
+        e: 1.0,
+        t_end: None,
+    },
+    System {
+        name: "1d-ggm-e0.8-phi0.3",
+        model: Model::Ggm,
+        dim: 1,
         phi: 0.3,
         n: 100_000,
         e: 0.8,
