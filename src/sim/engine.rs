@@ -103,10 +103,10 @@ pub struct Counters {
 /// advances (an inelastic collapse the guard did not catch).
 const STALL_EVENTS: u64 = 10_000_000;
 
-/// Target mean occupancy of a cell in aggregation, where the cells must leave room for the spheres
-/// to grow (a sphere larger than its cell forces a regrid, an O(N) rebuild with every prediction
-/// redone): at this density-based size the regrids stay rare.
-const MERGE_CELL_OCCUPANCY: f64 = 1.0;
+/// Target mean occupancy of a cell sized by density (see `regrid`). In aggregation the cells must
+/// leave room for the spheres to grow (a sphere larger than its cell forces a regrid, an O(N)
+/// rebuild with every prediction redone): at this size the regrids stay rare.
+const DENSITY_CELL_OCCUPANCY: f64 = 1.0;
 
 /// Events per particle between two re-sortings of the particles by cell. A re-sort is an O(N)
 /// rebuild of every array and the queue; locality decays slowly enough that rarer ones pay
@@ -999,18 +999,20 @@ impl<const D: usize> Simulation<D> {
         self.alive = vec![true; live.len()];
         self.n_alive = live.len();
         self.n_at_regrid = live.len();
-        // With fixed sizes the smallest legal cell (the largest contact distance) is the fastest:
-        // fewer candidates per prediction outweigh the extra crossings, at every density
-        // measured (3D φ = 0.3: +22%, φ = 0.1: +40% against cells of unit occupancy). Growing
-        // spheres get room to grow instead.
+        // With fixed sizes in 2D and 3D the smallest legal cell (the largest contact distance)
+        // is the fastest: fewer candidates per prediction outweigh the extra crossings, at every
+        // density measured (3D φ = 0.3: +22%, φ = 0.1: +40% against cells of unit occupancy). In
+        // 1D a neighbourhood is three cells, and with cells of side σ 3.3 of the 4.3 events per
+        // collision are crossings (φ = 0.3); cells sized by density are faster there. Growing
+        // spheres get room to grow.
         let side = match self.rule {
-            CollisionRule::Merge => {
+            CollisionRule::Restitution { .. } if D > 1 => self.max_diameter,
+            _ => {
                 let volume = self.box_len.powi(D as i32);
-                let spacing = (MERGE_CELL_OCCUPANCY * volume / self.n_alive.max(1) as f64)
+                let spacing = (DENSITY_CELL_OCCUPANCY * volume / self.n_alive.max(1) as f64)
                     .powf(1.0 / D as f64);
                 self.max_diameter.max(spacing)
             }
-            CollisionRule::Restitution { .. } => self.max_diameter,
         };
         self.grid = Grid::new(self.box_len, side, self.n_alive);
         for i in 0..self.n_alive {
