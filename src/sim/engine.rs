@@ -108,11 +108,6 @@ const STALL_EVENTS: u64 = 10_000_000;
 /// rebuild with every prediction redone): at this size the regrids stay rare.
 const DENSITY_CELL_OCCUPANCY: f64 = 1.0;
 
-/// Events per particle between two re-sortings of the particles by cell. A re-sort is an O(N)
-/// rebuild of every array and the queue; locality decays slowly enough that rarer ones pay
-/// (measured against 1, 2, 5, 20: 10 was best or level at both densities and in 2D).
-const REORDER_EVENTS_PER_PARTICLE: u64 = 10;
-
 /// Two spheres closer than their contact distance by more than this fraction overlap (after a
 /// merge); below it the difference is round-off.
 const OVERLAP_TOLERANCE: f64 = 1e-12;
@@ -144,6 +139,15 @@ pub struct Simulation<const D: usize> {
 }
 
 impl<const D: usize> Simulation<D> {
+    /// Events per particle between two re-sortings of the particles by cell. A re-sort is an
+    /// O(N) rebuild of every array and the queue; it pays sooner where events cost more, and a
+    /// 3D event scans 27 cells where a 2D one scans 9. Against 10 (session 6; 10 had been best
+    /// against 1, 2, 5 and 20 on an engine of half today's speed): 5 in 3D at N = 10⁶ faster in
+    /// all eight rotated rounds of `clump bench --only 1M` and in three of three pairs of 3D-only
+    /// runs (+13%, +3%, +10%), +4% at 256,000, +2% and +9% at 10⁵; 3 and 20 no better than 10;
+    /// 5 in 2D −18% and −8%, so 2D and 1D keep 10.
+    const REORDER_EVENTS_PER_PARTICLE: u64 = if D == 3 { 5 } else { 10 };
+
     /// The initial state of `config`: random positions (melted from a lattice where random
     /// insertion cannot reach the density) and fresh velocities, all at t = 0.
     pub fn new(config: &SimConfig) -> Result<Self, SimError> {
@@ -525,7 +529,8 @@ impl<const D: usize> Simulation<D> {
             .map(|p| p.collision_time.min(p.crossing_time))
             .collect();
         self.queue = EventQueue::new(&times);
-        self.next_reorder = self.counters.events + REORDER_EVENTS_PER_PARTICLE * order.len() as u64;
+        self.next_reorder =
+            self.counters.events + Self::REORDER_EVENTS_PER_PARTICLE * order.len() as u64;
     }
 
     fn step(&mut self, t: f64, i: usize) -> Result<(), SimError> {
