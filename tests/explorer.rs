@@ -457,7 +457,9 @@ fn a_new_space_time_view_restarts_the_rows_drawn_its_way() {
     use clump::render::{ColorBy, Coloring};
     let config = system(Model::Bam, 1, 0.1, 2000, 3);
     let mut worker = Worker::spawn(config, WorkerOptions::default()).unwrap();
-    run_until_paused_at(&mut worker, 1.0, Duration::from_secs(60));
+    // Paused off the rows' spacing: the new view must not wait for the next multiple of it.
+    let paused_at = 1.0 + SPACETIME_DT0 / 3.0;
+    run_until_paused_at(&mut worker, paused_at, Duration::from_secs(60));
     let speed = SpacetimeView {
         coloring: Coloring {
             by: ColorBy::Speed,
@@ -465,39 +467,49 @@ fn a_new_space_time_view_restarts_the_rows_drawn_its_way() {
         },
         camera: None,
     };
+    let row = |r| match r {
+        Report::SpacetimeRow {
+            view,
+            index,
+            dt,
+            time,
+            row,
+            ..
+        } => Some((view, index, dt, time, row.extent.unwrap()[0] as f64)),
+        _ => None,
+    };
+    let mut rows: Vec<_> = worker.reports().filter_map(row).collect();
     assert!(worker.send(SimCommand::SetSpacetimeView(speed)));
+    // Still paused, the new view's first row comes at once, at the present time.
+    let start = Instant::now();
+    while rows.last().is_none_or(|r| r.0 != 1) {
+        let report = worker.wait_report(Duration::from_secs(10));
+        rows.extend(report.and_then(row));
+        assert!(
+            start.elapsed() < Duration::from_secs(30),
+            "no row of the new view"
+        );
+    }
+    let first_new = rows.len() - 1;
+    let (_, index, dt, time, _) = rows[first_new];
+    assert_eq!((index, dt, time), (0, SPACETIME_DT0, paused_at));
     worker.send(SimCommand::PauseAt(Some(2.0)));
     worker.send(SimCommand::Run);
     wait_frame(&mut worker, Duration::from_secs(60), |f| {
         f.state == RunState::Paused && f.snapshot.time >= 2.0
     });
-    let rows: Vec<(u64, u64, f64, f64)> = worker
-        .reports()
-        .filter_map(|r| match r {
-            Report::SpacetimeRow {
-                view,
-                index,
-                dt,
-                row,
-                ..
-            } => Some((view, index, dt, row.extent.unwrap()[0] as f64)),
-            _ => None,
-        })
-        .collect();
+    rows.extend(worker.reports().filter_map(row));
     assert!(worker.shutdown());
-    let first_new = rows
-        .iter()
-        .position(|r| r.0 == 1)
-        .expect("rows of the new view");
     assert!(first_new > 0 && rows[first_new..].iter().all(|r| r.0 == 1));
-    // The new view's rows start again on the finest spacing, at the present time.
-    let (_, index, dt, _) = rows[first_new];
-    assert_eq!(dt, SPACETIME_DT0);
-    assert!((index as f64 * dt - 1.0).abs() <= SPACETIME_DT0);
+    // The new view's rows are spaced from its first on the finest spacing, then coarser.
+    assert_eq!(rows[first_new + 1].2, SPACETIME_DT0);
+    for &(_, index, dt, time, _) in &rows[first_new..] {
+        assert_eq!(time, paused_at + index as f64 * dt);
+    }
     // Drawn by mass, then by speed: no rod has less than the unit mass, and of 2000 rods at a
     // temperature below one some are far slower than 0.5.
-    let (_, _, _, least_mass) = rows[first_new - 1];
-    let (_, _, _, least_speed) = *rows.last().unwrap();
+    let (_, _, _, _, least_mass) = rows[first_new - 1];
+    let (_, _, _, _, least_speed) = *rows.last().unwrap();
     assert!(
         least_mass >= 1.0 - 1e-6 && least_speed < 0.5,
         "{least_mass} {least_speed}"

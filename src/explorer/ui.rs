@@ -156,6 +156,8 @@ type Validated = Result<SimConfig, (String, Option<Field>)>;
 /// A row of a 1D space-time diagram, as drawn by the worker.
 struct SpacetimeRow {
     t: f64,
+    /// Time since the diagram's first row: a dyadic multiple of `dt`, exact.
+    since: f64,
     rods: RodRow,
     /// The row's pixels as last coloured, with the scale and palette used.
     coloured: Option<((ColorScale, Palette), Vec<u8>)>,
@@ -362,10 +364,10 @@ impl Panels {
                 view,
                 index,
                 dt,
+                time,
                 row,
-                ..
             } if run == self.run && !self.awaiting_start && view == self.spacetime.view_number => {
-                self.add_spacetime_row(index as f64 * dt, dt, row)
+                self.add_spacetime_row(time, index as f64 * dt, dt, row)
             }
             Report::Exported { result, .. } => {
                 self.report_export(result.map_err(|e| format!("checkpoint not written: {e}")))
@@ -460,20 +462,22 @@ impl Panels {
         }
     }
 
-    /// Adds `rods`, the row at time `t` on a spacing of `dt`.
-    fn add_spacetime_row(&mut self, t: f64, dt: f64, rods: RodRow) {
+    /// Adds `rods`, the row at time `t`, `since` after the diagram's first, on a spacing of
+    /// `dt`.
+    fn add_spacetime_row(&mut self, t: f64, since: f64, dt: f64, rods: RodRow) {
         let st = &mut self.spacetime;
         if dt > st.dt {
-            // A coarser spacing (dt is doubled): keep the rows on it. Row times are dyadic
-            // multiples of dt, so the test is exact.
-            st.rows.retain(|row| (row.t / dt).fract() == 0.0);
+            // A coarser spacing (dt is doubled): keep the rows on it. Times since the first row
+            // are dyadic multiples of dt, so the test is exact.
+            st.rows.retain(|row| (row.since / dt).fract() == 0.0);
         }
-        if st.rows.back().is_some_and(|last| t - last.t != dt) {
+        if st.rows.back().is_some_and(|last| since - last.since != dt) {
             st.rows.clear();
         }
         st.dt = dt;
         st.rows.push_back(SpacetimeRow {
             t,
+            since,
             rods,
             coloured: None,
         });
@@ -1529,7 +1533,8 @@ mod tests {
         }
     }
 
-    /// The worker's report of `snapshot` as the row at `index · dt`, drawn with view `view`.
+    /// The worker's report of `snapshot` as the row `index · dt` after the diagram's first,
+    /// drawn with view `view`.
     fn row_report(
         p: &Panels,
         view: u64,
@@ -1544,7 +1549,7 @@ mod tests {
             view,
             index,
             dt,
-            time: index as f64 * dt,
+            time: snapshot.time,
             row,
         }
     }
@@ -1612,6 +1617,33 @@ mod tests {
             times.last(),
             Some(&((8 + 2 * SPACETIME_ROWS) as f64 * 2.0 * dt0))
         );
+    }
+
+    /// A new view started the diagram at the present time, off the spacing's multiples: the
+    /// rows are spaced from there.
+    #[test]
+    fn a_space_time_diagram_started_at_any_time_keeps_its_rows_evenly_spaced() {
+        let preset = Preset::load("ggm-1d").unwrap();
+        let config = preset.config().unwrap();
+        let mut p = Panels::new(&preset, config.clone(), true, Speed::FlatOut);
+        pass(&egui::Context::default(), &mut p, vec![]);
+        p.on_report(Report::Started {
+            run: 0,
+            config: config.clone(),
+        });
+        let (l, origin) = (config.box_len, 1.3);
+        let dt0 = super::super::worker::SPACETIME_DT0;
+        let at = |index: u64, dt: f64| origin + index as f64 * dt;
+        for k in 0..10 {
+            let report = row_report(&p, 0, k, dt0, &rods(at(k, dt0), l));
+            p.on_report(report);
+        }
+        for k in [5, 6] {
+            let report = row_report(&p, 0, k, 2.0 * dt0, &rods(at(k, 2.0 * dt0), l));
+            p.on_report(report);
+        }
+        let expected: Vec<f64> = (0..7).map(|k| at(k, 2.0 * dt0)).collect();
+        assert_eq!(spacetime_times(&p), expected);
     }
 
     #[test]

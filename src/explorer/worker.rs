@@ -96,13 +96,15 @@ pub enum Report {
     Sample { run: u64, row: Row, scheduled: bool },
     /// The run cannot go on, with the reason.
     Stopped { run: u64, reason: String },
-    /// A row of the space-time diagram of a 1D system, drawn at time `time`, which is
-    /// `index · dt` exactly: rows come at even spacing in simulated time. `dt` is a power of
-    /// two times [`SPACETIME_DT0`]; it doubles whenever the rows since the diagram began would
-    /// number [`SPACETIME_ROWS`], so that the diagram always spans its whole time in at most
-    /// that many rows, and earlier rows at odd multiples of the new `dt` are off the new
-    /// spacing. It starts again from [`SPACETIME_DT0`] at the present time on a reset and on a
-    /// new view, which also numbers `view` one higher (0 for the view of [`WorkerOptions`]).
+    /// A row of the space-time diagram of a 1D system, drawn at time `time`, `index · dt`
+    /// after the diagram's first row: rows come at even spacing in simulated time. `dt` is a
+    /// power of two times [`SPACETIME_DT0`], so that `index · dt` is exact; it doubles whenever
+    /// the rows since the diagram began would number [`SPACETIME_ROWS`], so that the diagram
+    /// always spans its whole time in at most that many rows, and earlier rows at odd multiples
+    /// of the new `dt` are off the new spacing. It starts again from [`SPACETIME_DT0`] with a
+    /// row at the present time (index 0) on a reset and on a new view, which also numbers
+    /// `view` one higher (0 for the view of [`WorkerOptions`]); so a paused run shows its new
+    /// view at once.
     SpacetimeRow {
         run: u64,
         view: u64,
@@ -332,35 +334,35 @@ impl ClusterLog {
     }
 }
 
-/// When the next space-time row is due: at `next · dt`.
+/// When the next space-time row is due: at `next · dt` after the diagram's first row, which is
+/// at `origin`.
 struct SpacetimeClock {
+    origin: f64,
     dt: f64,
     next: u64,
-    /// The time of the diagram's first row.
-    first: Option<f64>,
 }
 
 impl SpacetimeClock {
-    /// From `SPACETIME_DT0`, the first row at `t` if it lies on that spacing, else the next.
+    /// From `SPACETIME_DT0`, the first row at `t`.
     fn starting_at(t: f64) -> Self {
         Self {
+            origin: t,
             dt: SPACETIME_DT0,
-            next: (t / SPACETIME_DT0).ceil() as u64,
-            first: None,
+            next: 0,
         }
     }
 
     fn due(&self) -> f64 {
-        self.next as f64 * self.dt
+        self.origin + self.next as f64 * self.dt
     }
 
-    /// After the row at `t`: the next one, on a doubled spacing if the diagram is full.
-    fn advance(&mut self, t: f64) {
-        let first = *self.first.get_or_insert(t);
-        if (t - first) / self.dt + 1.0 >= SPACETIME_ROWS as f64 {
+    /// After the row due: the next one, on a doubled spacing if the diagram is full.
+    fn advance(&mut self) {
+        if self.next + 1 >= SPACETIME_ROWS as u64 {
             self.dt *= 2.0;
+            self.next /= 2;
         }
-        self.next = (t / self.dt).floor() as u64 + 1;
+        self.next += 1;
     }
 }
 
@@ -730,7 +732,7 @@ impl Looper {
             .unwrap_or_else(|| Camera2d::whole_box(snapshot.box_len));
         let row = RodRow::new(&snapshot, &view.coloring, camera, SPACETIME_WIDTH);
         let (index, dt) = (clock.next, clock.dt);
-        clock.advance(t);
+        clock.advance();
         let Ok(row) = row else {
             // Only a damaged state fails to draw; the frames show it.
             return;
