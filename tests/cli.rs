@@ -366,7 +366,8 @@ fn an_uncaught_inelastic_collapse_stops_with_a_message() {
 
 /// `clump bench` builds, equilibrates and times its systems; checked in its quick form on the
 /// cheapest, the 1D gases: a row each, with collisions timed, at least one event per collision
-/// (a collision is an event) and the engine's memory counted.
+/// (a collision is an event), the engine's memory counted, and a peak at least that (each
+/// system runs in a process of its own, which writes every array it holds during set-up).
 #[test]
 fn the_benchmark_times_its_one_dimensional_gases() {
     let result = clump(&["bench", "--quick", "--only", "1d-"]);
@@ -382,12 +383,13 @@ fn the_benchmark_times_its_one_dimensional_gases() {
             .find(|line| line.starts_with(name))
             .unwrap_or_else(|| panic!("no row for {name} in\n{stdout}"));
         let field = |k: usize| -> f64 { row.split_whitespace().nth(k).unwrap().parse().unwrap() };
-        let (collisions_per_second, events_per_collision, bytes) = (field(2), field(3), field(4));
+        let (collisions_per_second, events_per_collision) = (field(2), field(3));
+        let (bytes, peak) = (field(4), field(5));
         assert!(
             collisions_per_second.is_finite() && collisions_per_second > 0.0,
             "{row}"
         );
         assert!(events_per_collision >= 1.0, "{row}");
-        assert!(bytes > 0.0, "{row}");
+        assert!(bytes > 0.0 && peak >= bytes, "{row}");
     }
 }

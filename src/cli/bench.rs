@@ -1,8 +1,15 @@
 //! `clump bench`: engine throughput on the standard systems of the speed issue, with the
 //! equilibration outside the timed part.
+//!
+//! Each system runs in a process of its own (this binary again, with `--system`), so that its
+//! peak memory is its own and its speed does not depend on what ran before it: in one process,
+//! the heap left by the 3D systems made the identical 2D and 1D code of two builds differ by
+//! 10% (session 7).
 
+use std::process::Command;
 use std::time::Instant;
 
+use anyhow::Context;
 use clap::Args;
 
 use crate::sim::{
@@ -21,6 +28,9 @@ pub struct BenchArgs {
     /// timed long enough to mean something)
     #[arg(long, default_value_t = 10.0)]
     pub collisions_per_particle: f64,
+    /// Run exactly this system, here: how the benchmark runs each system in a process of its own
+    #[arg(long, hide = true)]
+    pub system: Option<String>,
 }
 
 struct System {
@@ -150,17 +160,26 @@ const SYSTEMS: [System; 12] = [
 const MIN_TIMED_COLLISIONS: f64 = 1e6;
 
 pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
+    if let Some(name) = &args.system {
+        let system = SYSTEMS
+            .iter()
+            .find(|s| s.name == name)
+            .with_context(|| format!("no benchmark system named {name}"))?;
+        return run_system(system, args);
+    }
     println!(
-        "{:<24} {:>9} {:>13} {:>11} {:>10} {:>10} {:>13} {:>11}",
+        "{:<24} {:>9} {:>13} {:>11} {:>10} {:>11} {:>10} {:>13} {:>11}",
         "system",
         "N",
         "collisions/s",
         "events/coll",
         "bytes/part",
+        "peak B/part",
         "wall s",
         "coll/cpu-s",
         "cross/stale"
     );
+    let exe = std::env::current_exe().context("cannot find this program to run the systems")?;
     for system in &SYSTEMS {
         if args
             .only
@@ -169,72 +188,104 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
         {
             continue;
         }
-        let n = if args.quick { system.n / 10 } else { system.n };
-        let config = SimConfig::new(
-            system.model,
-            system.dim,
-            system.phi,
-            SystemSize::Particles(n),
-            system.e,
-            CollapseGuard::default(),
-            1,
-            VelocityDistribution::Gaussian,
-        )?;
-        let mut sim = AnySimulation::new(&config)?;
-        // Taken before the run: aggregation frees most of its memory as spheres merge.
-        let bytes = sim.bytes();
-        let started;
-        let cpu_started;
-        let before;
-        if let Some(t_end) = system.t_end {
-            before = sim.counters();
-            started = Instant::now();
-            cpu_started = cpu_seconds();
-            sim.advance_to(t_end)?;
-        } else {
-            sim.advance_collisions(n as u64)?;
-            before = sim.counters();
-            started = Instant::now();
-            cpu_started = cpu_seconds();
-            let least = if args.quick {
-                0.0
-            } else {
-                MIN_TIMED_COLLISIONS
-            };
-            let timed = (args.collisions_per_particle * n as f64).max(least);
-            sim.advance_collisions(timed as u64)?;
-        }
-        let wall = started.elapsed().as_secs_f64();
-        let cpu = cpu_seconds()
-            .zip(cpu_started)
-            .map(|(end, start)| end - start);
-        let after = sim.counters();
-        let collisions = after.collisions - before.collisions;
-        println!(
-            "{:<24} {:>9} {:>13.3e} {:>11.3} {:>10.1} {:>10.2} {:>13} {:>5.2}/{:<5.2}",
+        let mut child = Command::new(&exe);
+        child.args([
+            "bench",
+            "--system",
             system.name,
-            n,
-            collisions as f64 / wall,
-            (after.events - before.events) as f64 / collisions.max(1) as f64,
-            bytes as f64 / n as f64,
-            wall,
-            cpu.map_or("-".into(), |c| format!("{:.3e}", collisions as f64 / c)),
-            (after.cell_crossings - before.cell_crossings) as f64 / collisions.max(1) as f64,
-            (after.stale_events - before.stale_events) as f64 / collisions.max(1) as f64,
+            "--collisions-per-particle",
+            &args.collisions_per_particle.to_string(),
+        ]);
+        if args.quick {
+            child.arg("--quick");
+        }
+        // The child's errors go straight to the terminal; its row comes back here.
+        let output = child
+            .stderr(std::process::Stdio::inherit())
+            .output()
+            .with_context(|| format!("cannot run the benchmark of {}", system.name))?;
+        anyhow::ensure!(
+            output.status.success(),
+            "the benchmark of {} failed ({})",
+            system.name,
+            output.status
         );
-    }
-    if let Some(peak) = peak_memory_bytes() {
-        println!(
-            "peak resident memory of the process: {:.1} MiB",
-            peak as f64 / (1 << 20) as f64
-        );
+        print!("{}", String::from_utf8_lossy(&output.stdout));
     }
     Ok(())
 }
 
-fn peak_memory_bytes() -> Option<u64> {
+/// Builds, equilibrates and times one system and prints its row.
+fn run_system(system: &System, args: &BenchArgs) -> anyhow::Result<()> {
+    let resident_before = resident_bytes("VmRSS:");
+    let n = if args.quick { system.n / 10 } else { system.n };
+    let config = SimConfig::new(
+        system.model,
+        system.dim,
+        system.phi,
+        SystemSize::Particles(n),
+        system.e,
+        CollapseGuard::default(),
+        1,
+        VelocityDistribution::Gaussian,
+    )?;
+    let mut sim = AnySimulation::new(&config)?;
+    // Taken before the run: aggregation frees most of its memory as spheres merge.
+    let bytes = sim.bytes();
+    let started;
+    let cpu_started;
+    let before;
+    if let Some(t_end) = system.t_end {
+        before = sim.counters();
+        started = Instant::now();
+        cpu_started = cpu_seconds();
+        sim.advance_to(t_end)?;
+    } else {
+        sim.advance_collisions(n as u64)?;
+        before = sim.counters();
+        started = Instant::now();
+        cpu_started = cpu_seconds();
+        let least = if args.quick {
+            0.0
+        } else {
+            MIN_TIMED_COLLISIONS
+        };
+        let timed = (args.collisions_per_particle * n as f64).max(least);
+        sim.advance_collisions(timed as u64)?;
+    }
+    let wall = started.elapsed().as_secs_f64();
+    let cpu = cpu_seconds()
+        .zip(cpu_started)
+        .map(|(end, start)| end - start);
+    // What the system added to the process at its peak (set-up and re-sorts included), over
+    // what the process held before it.
+    let peak = resident_bytes("VmHWM:")
+        .zip(resident_before)
+        .map_or("-".into(), |(peak, before)| {
+            format!("{:.1}", peak.saturating_sub(before) as f64 / n as f64)
+        });
+    let after = sim.counters();
+    let collisions = after.collisions - before.collisions;
+    println!(
+        "{:<24} {:>9} {:>13.3e} {:>11.3} {:>10.1} {:>11} {:>10.2} {:>13} {:>5.2}/{:<5.2}",
+        system.name,
+        n,
+        collisions as f64 / wall,
+        (after.events - before.events) as f64 / collisions.max(1) as f64,
+        bytes as f64 / n as f64,
+        peak,
+        wall,
+        cpu.map_or("-".into(), |c| format!("{:.3e}", collisions as f64 / c)),
+        (after.cell_crossings - before.cell_crossings) as f64 / collisions.max(1) as f64,
+        (after.stale_events - before.stale_events) as f64 / collisions.max(1) as f64,
+    );
+    Ok(())
+}
+
+/// A memory figure of this process from /proc/self/status (`VmRSS:` now, `VmHWM:` its peak).
+fn resident_bytes(field: &str) -> Option<u64> {
     let status = std::fs::read_to_string("/proc/self/status").ok()?;
-    let line = status.lines().find(|l| l.starts_with("VmHWM:"))?;
+    let line = status.lines().find(|l| l.starts_with(field))?;
     Some(line.split_whitespace().nth(1)?.parse::<u64>().ok()? * 1024)
 }
 
