@@ -1,4 +1,5 @@
-//! The binary's global allocator: the system allocator, with two changes for large arrays.
+//! The binary's global allocator: the system allocator, with two changes for large arrays
+//! (and glibc told to give them back when freed, [`give_back_large_blocks`]).
 //!
 //! - They start on a cache line. glibc puts large blocks 16 bytes into one, so that every
 //!   64-byte body of the 3D engine straddled two lines and each neighbour read fetched both
@@ -14,6 +15,23 @@
 //!   2.48×10⁵ without.
 
 use std::alloc::{GlobalAlloc, Layout, System};
+
+/// Makes glibc give every freed large block back to the kernel. By default it keeps blocks up
+/// to the largest it has freed so far (up to 32 MB) in its heap, so that arrays freed by a
+/// re-sort or a set-up stayed resident beside the next ones: at N = 10⁶ the peak resident
+/// memory per particle was 209 bytes against 191 with this (`clump bench --only 1M`, session 7).
+/// Call it first thing in `main`, before anything large is allocated.
+pub fn give_back_large_blocks() {
+    // Blocks from this size up are mapped from the kernel for themselves, and unmapped when
+    // freed; setting it also ends the threshold's growth.
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    const OWN_MAPPING_FROM_SIZE: libc::c_int = 1 << 20;
+    #[cfg(all(target_os = "linux", target_env = "gnu"))]
+    // SAFETY: mallopt only sets a tuning parameter of the allocator; any value is valid.
+    unsafe {
+        libc::mallopt(libc::M_MMAP_THRESHOLD, OWN_MAPPING_FROM_SIZE);
+    }
+}
 
 /// The system allocator, with large blocks line-aligned and on huge pages (see the module).
 pub struct EngineAllocator;

@@ -10,6 +10,7 @@ use clump::explorer::{self, ExploreArgs};
 static ALLOCATOR: EngineAllocator = EngineAllocator;
 
 fn main() -> ExitCode {
+    clump::allocator::give_back_large_blocks();
     let cli = Cli::parse();
     let result = match &cli.command {
         Some(Command::Run(args)) => run::execute(args).map(|_| ()),

@@ -202,12 +202,16 @@ impl<const D: usize> Grid<D> {
         set.1 = len;
     }
 
-    /// Empties every cell and makes room for `capacity` particles, keeping the cell layout.
-    pub fn clear(&mut self, capacity: usize) {
+    /// Links the first `n` particles afresh from their coordinates (dropping any others), each
+    /// cell's list in ascending order.
+    pub fn relink(&mut self, n: usize) {
+        self.coord.truncate(n);
+        self.next.truncate(n);
+        self.prev.truncate(n);
         self.head.fill(NONE);
-        self.next = vec![NONE; capacity];
-        self.prev = vec![NONE; capacity];
-        self.coord = vec![[0; D]; capacity];
+        for i in (0..n).rev() {
+            self.insert(i, self.coord[i]);
+        }
     }
 
     /// Whether the lists are well formed for `n` particles: every link in range, every live

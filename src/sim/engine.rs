@@ -231,27 +231,32 @@ impl<const D: usize> Simulation<D> {
             }
         }
         let n = particles.len();
+        let max_diameter = particles.iter().map(|p| p.diameter).fold(0.0, f64::max);
+        let mass = particles.iter().map(|p| p.mass).collect();
+        // The input is consumed here, before the other arrays exist: at peak memory it and the
+        // engine's arrays never coexist.
+        let bodies = particles
+            .into_iter()
+            .map(|p| Body {
+                pos: p.pos.map(|x| x.rem_euclid(box_len)),
+                vel: p.vel,
+                time: 0.0,
+                diameter: p.diameter,
+            })
+            .collect();
         let mut sim = Self {
             box_len,
             rule,
             time: 0.0,
-            bodies: particles
-                .iter()
-                .map(|p| Body {
-                    pos: p.pos.map(|x| x.rem_euclid(box_len)),
-                    vel: p.vel,
-                    time: 0.0,
-                    diameter: p.diameter,
-                })
-                .collect(),
-            mass: particles.iter().map(|p| p.mass).collect(),
+            bodies,
+            mass,
             last_collision: vec![f64::NEG_INFINITY; n],
             alive: vec![true; n],
             predictions: vec![NO_PREDICTION; n],
             grid: Grid::new(box_len, box_len, 0),
             queue: EventQueue::default(),
             n_alive: n,
-            max_diameter: particles.iter().map(|p| p.diameter).fold(0.0, f64::max),
+            max_diameter,
             n_at_regrid: n,
             counters: Counters::default(),
             virial: 0.0,
@@ -261,7 +266,7 @@ impl<const D: usize> Simulation<D> {
             next_reorder: 0,
         };
         sim.check_size()?;
-        sim.regrid(0);
+        sim.build_grid();
         while let Some((i, j)) = sim.find_any_overlap() {
             // In aggregation, overlapping spheres are collisions of the initial instant.
             if rule != CollisionRule::Merge {
@@ -486,51 +491,53 @@ impl<const D: usize> Simulation<D> {
     /// close together in memory; particles drift out of that order as they move. Predictions
     /// stay valid: partners are renumbered with them.
     fn reorder(&mut self) {
-        let mut order = Vec::with_capacity(self.n_alive);
+        // Each particle's new index: cell order for the live, then the merged ones, which the
+        // arrays lose at the end.
+        let mut new_index = vec![NONE; self.bodies.len()];
+        let mut next_index = 0;
         for &first in &self.grid.head {
             let mut k = first;
             while k != NONE {
-                order.push(k as usize);
+                new_index[k as usize] = next_index;
+                next_index += 1;
                 k = self.grid.next[k as usize];
             }
         }
-        let mut new_index = vec![NONE; self.bodies.len()];
-        for (new, &old) in order.iter().enumerate() {
-            new_index[old] = new as u32;
+        let live = next_index as usize;
+        for slot in new_index.iter_mut().filter(|slot| **slot == NONE) {
+            *slot = next_index;
+            next_index += 1;
         }
-        let coords: Vec<[u32; D]> = order.iter().map(|&old| self.grid.coord[old]).collect();
-        self.bodies = order.iter().map(|&old| self.bodies[old]).collect();
-        self.mass = order.iter().map(|&old| self.mass[old]).collect();
-        self.last_collision = order.iter().map(|&old| self.last_collision[old]).collect();
-        self.predictions = order
-            .iter()
-            .enumerate()
-            .map(|(new, &old)| {
-                let mut p = self.predictions[old];
-                match new_index[p.partner as usize] {
-                    // A partner merged away: the prediction is stale; make it fail the check.
-                    NONE => {
-                        p.partner = new as u32;
-                        p.partner_count = u32::MAX;
-                    }
-                    partner => p.partner = partner,
-                }
-                p
-            })
-            .collect();
-        self.alive = vec![true; order.len()];
-        self.grid.clear(order.len());
-        for (new, coord) in coords.into_iter().enumerate().rev() {
-            self.grid.insert(new, coord);
+        for (i, p) in self.predictions.iter_mut().enumerate() {
+            if self.alive[p.partner as usize] {
+                p.partner = new_index[p.partner as usize];
+            } else {
+                // A partner merged away: the prediction is stale; make it fail the check.
+                p.partner = new_index[i];
+                p.partner_count = u32::MAX;
+            }
         }
+        // In place, so that memory never holds a second copy of an array.
+        permute(&mut new_index, |i, j| {
+            self.bodies.swap(i, j);
+            self.mass.swap(i, j);
+            self.last_collision.swap(i, j);
+            self.predictions.swap(i, j);
+            self.grid.coord.swap(i, j);
+        });
+        self.bodies.truncate(live);
+        self.mass.truncate(live);
+        self.last_collision.truncate(live);
+        self.predictions.truncate(live);
+        self.alive = vec![true; live];
+        self.grid.relink(live);
         let times: Vec<f64> = self
             .predictions
             .iter()
             .map(|p| p.collision_time.min(p.crossing_time))
             .collect();
-        self.queue = EventQueue::new(&times);
-        self.next_reorder =
-            self.counters.events + Self::REORDER_EVENTS_PER_PARTICLE * order.len() as u64;
+        self.rebuild_queue(&times);
+        self.next_reorder = self.counters.events + Self::REORDER_EVENTS_PER_PARTICLE * live as u64;
     }
 
     fn step(&mut self, t: f64, i: usize) -> Result<(), SimError> {
@@ -976,7 +983,6 @@ impl<const D: usize> Simulation<D> {
     /// the largest sphere and the live density. Predictions must be redone afterwards. Returns
     /// the new index of particle `track`.
     fn regrid(&mut self, track: usize) -> usize {
-        self.counters.grid_rebuilds += 1;
         let live: Vec<usize> = self.live().collect();
         let now = self.time;
         let box_len = self.box_len;
@@ -1003,7 +1009,15 @@ impl<const D: usize> Simulation<D> {
             .collect();
         self.alive = vec![true; live.len()];
         self.n_alive = live.len();
-        self.n_at_regrid = live.len();
+        self.build_grid();
+        live.partition_point(|&i| i < track)
+    }
+
+    /// A fresh grid for the largest sphere and the live density, all particles live and wrapped
+    /// into the box, and an empty queue.
+    fn build_grid(&mut self) {
+        self.counters.grid_rebuilds += 1;
+        self.n_at_regrid = self.n_alive;
         // With fixed sizes in 2D and 3D the smallest legal cell (the largest contact distance)
         // is the fastest: fewer candidates per prediction outweigh the extra crossings, at every
         // density measured (3D φ = 0.3: +22%, φ = 0.1: +40% against cells of unit occupancy). In
@@ -1024,8 +1038,7 @@ impl<const D: usize> Simulation<D> {
             let coord = self.grid.coord_of(&self.bodies[i].pos);
             self.grid.insert(i, coord);
         }
-        self.queue = EventQueue::new(&vec![f64::INFINITY; self.n_alive]);
-        live.partition_point(|&i| i < track)
+        self.rebuild_queue(&vec![f64::INFINITY; self.n_alive]);
     }
 
     fn predict_all(&mut self) {
@@ -1047,7 +1060,14 @@ impl<const D: usize> Simulation<D> {
             p.crossing = code;
             *t = p.collision_time.min(tc);
         }
-        self.queue = EventQueue::new(&times);
+        self.rebuild_queue(&times);
+    }
+
+    /// A queue of the particles' event `times`; the old one is freed first, so that memory
+    /// never holds both.
+    fn rebuild_queue(&mut self, times: &[f64]) {
+        self.queue = EventQueue::default();
+        self.queue = EventQueue::new(times);
     }
 
     /// Memory held by the engine, in bytes.
@@ -1059,5 +1079,38 @@ impl<const D: usize> Simulation<D> {
             + self.predictions.capacity() * std::mem::size_of::<Prediction>()
             + self.grid.bytes()
             + self.queue.bytes()
+    }
+}
+
+/// Moves the element at each index `i` to `destination[i]` by swaps, `swap(i, j)` exchanging
+/// elements `i` and `j` of every array concerned; `destination` must be a permutation, and is
+/// left as the identity. Each swap puts one element in its final place.
+fn permute(destination: &mut [u32], mut swap: impl FnMut(usize, usize)) {
+    for i in 0..destination.len() {
+        loop {
+            let j = destination[i] as usize;
+            if j == i {
+                break;
+            }
+            swap(i, j);
+            destination.swap(i, j);
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    /// Every element lands where its destination says, with cycles of one, two and three, and
+    /// the destinations are left as the identity.
+    #[test]
+    fn permute_puts_each_element_at_its_destination() {
+        let destination = [3u32, 0, 4, 1, 2, 5, 7, 6];
+        let mut items: Vec<u32> = (0..8).collect();
+        let mut scratch = destination;
+        super::permute(&mut scratch, |i, j| items.swap(i, j));
+        for (from, &to) in destination.iter().enumerate() {
+            assert_eq!(items[to as usize], from as u32);
+        }
+        assert!(scratch.iter().enumerate().all(|(i, &d)| d as usize == i));
     }
 }
