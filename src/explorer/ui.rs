@@ -1554,21 +1554,26 @@ mod tests {
         }
     }
 
+    /// Panels for the 1D granular-gas preset past their first frame, its run started.
+    fn started_1d() -> (Panels, SimConfig) {
+        let preset = Preset::load("ggm-1d").unwrap();
+        let config = preset.config().unwrap();
+        let mut p = Panels::new(&preset, config.clone(), true, Speed::FlatOut);
+        pass(&egui::Context::default(), &mut p, vec![]);
+        p.on_report(Report::Started {
+            run: 0,
+            config: config.clone(),
+        });
+        (p, config)
+    }
+
     fn spacetime_times(p: &Panels) -> Vec<f64> {
         p.spacetime.rows.iter().map(|row| row.t).collect()
     }
 
     #[test]
     fn the_space_time_diagram_keeps_its_rows_evenly_spaced() {
-        let preset = Preset::load("ggm-1d").unwrap();
-        let config = preset.config().unwrap();
-        let mut p = Panels::new(&preset, config.clone(), true, Speed::FlatOut);
-        let ctx = egui::Context::default();
-        pass(&ctx, &mut p, vec![]);
-        p.on_report(Report::Started {
-            run: 0,
-            config: config.clone(),
-        });
+        let (mut p, config) = started_1d();
         let l = config.box_len;
         let dt0 = super::super::worker::SPACETIME_DT0;
         let row = |p: &mut Panels, index: u64, dt: f64| {
@@ -1623,14 +1628,7 @@ mod tests {
     /// rows are spaced from there.
     #[test]
     fn a_space_time_diagram_started_at_any_time_keeps_its_rows_evenly_spaced() {
-        let preset = Preset::load("ggm-1d").unwrap();
-        let config = preset.config().unwrap();
-        let mut p = Panels::new(&preset, config.clone(), true, Speed::FlatOut);
-        pass(&egui::Context::default(), &mut p, vec![]);
-        p.on_report(Report::Started {
-            run: 0,
-            config: config.clone(),
-        });
+        let (mut p, config) = started_1d();
         let (l, origin) = (config.box_len, 1.3);
         let dt0 = super::super::worker::SPACETIME_DT0;
         let at = |index: u64, dt: f64| origin + index as f64 * dt;
@@ -1648,20 +1646,13 @@ mod tests {
 
     #[test]
     fn a_value_keeps_its_colour_down_the_space_time_diagram() {
-        let preset = Preset::load("ggm-1d").unwrap();
-        let config = preset.config().unwrap();
-        let mut p = Panels::new(&preset, config.clone(), true, Speed::FlatOut);
-        pass(&egui::Context::default(), &mut p, vec![]);
+        let (mut p, config) = started_1d();
         p.coloring = Coloring {
             by: ColorBy::Mass,
             range: ColorRange::Auto,
             log_scale: false,
             ..p.coloring
         };
-        p.on_report(Report::Started {
-            run: 0,
-            config: config.clone(),
-        });
         let l = config.box_len;
         let dt = super::super::worker::SPACETIME_DT0;
         // The first row holds masses 1 and 2; the second also a mass of 5, which widens the
