@@ -93,7 +93,7 @@ fn queue_next_event(bencher: Bencher, n: usize) {
     let mut rng = rng();
     let times: Vec<f64> = (0..n).map(|_| -rng.random::<f64>().ln()).collect();
     let delays: Vec<f64> = (0..PAIRS).map(|_| -rng.random::<f64>().ln()).collect();
-    let mut queue = EventQueue::new(&times);
+    let mut queue = EventQueue::new(times.iter().copied());
     bencher.counter(ItemsCount::new(PAIRS)).bench_local(|| {
         for &delay in &delays {
             let (now, i) = queue.peek();

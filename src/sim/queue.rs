@@ -49,23 +49,25 @@ pub struct EventQueue {
 
 impl Default for EventQueue {
     fn default() -> Self {
-        Self::new(&[])
+        Self::new(std::iter::empty())
     }
 }
 
 impl EventQueue {
     /// A queue holding particles `0..times.len()` with the given event times; the bucket width
     /// is set from their spread.
-    pub fn new(times: &[f64]) -> Self {
+    pub fn new(times: impl ExactSizeIterator<Item = f64> + Clone) -> Self {
         let n = times.len();
-        let finite: Vec<f64> = times.iter().copied().filter(|t| t.is_finite()).collect();
-        let first = finite.iter().copied().fold(f64::INFINITY, f64::min);
-        let mean_ahead = finite.iter().map(|t| t - first).sum::<f64>() / finite.len().max(1) as f64;
+        // Read in passes over the iterator, not gathered: at set-up and on a re-sort the queue
+        // is built when memory is at its peak.
+        let finite = || times.clone().filter(|t| t.is_finite());
+        let first = finite().fold(f64::INFINITY, f64::min);
+        let (count, ahead) = finite().fold((0usize, 0.0), |(c, s), t| (c + 1, s + (t - first)));
+        let mean_ahead = ahead / count.max(1) as f64;
         // Exponential-like spreads put about n / mean_ahead events per unit time at the front.
         // Nearly simultaneous events (just after a merge cascade) must not shrink the width to
         // nothing against the absolute time: a billionth of it keeps the indices meaningful.
-        let width =
-            (EVENTS_PER_BUCKET * mean_ahead / finite.len().max(1) as f64).max(first.abs() * 1e-9);
+        let width = (EVENTS_PER_BUCKET * mean_ahead / count.max(1) as f64).max(first.abs() * 1e-9);
         let inverse_width = if width > 0.0 && width.is_finite() {
             1.0 / width
         } else {
@@ -94,12 +96,19 @@ impl EventQueue {
             in_buckets: 0,
             in_overflow: 0,
         };
-        for (i, &t) in times.iter().enumerate() {
+        for (i, t) in times.enumerate() {
             queue.entries[i].time = t;
             queue.file(i);
         }
         queue.fill_heap();
         queue
+    }
+
+    /// Becomes [`EventQueue::new`] of `times`, the old queue freed first, so that memory never
+    /// holds both.
+    pub fn rebuild(&mut self, times: impl ExactSizeIterator<Item = f64> + Clone) {
+        *self = Self::default();
+        *self = Self::new(times);
     }
 
     /// The earliest event: (time, particle); infinite time if nothing will happen.
@@ -152,7 +161,7 @@ impl EventQueue {
         // twice their mean distance ahead), so the rebuild waits for the scale to grow again.
         if 4 * self.in_overflow > 3 * (self.heap.len() + self.in_buckets + self.in_overflow) {
             let times: Vec<f64> = self.entries.iter().map(|e| e.time).collect();
-            *self = Self::new(&times);
+            self.rebuild(times.into_iter());
         }
     }
 
@@ -440,7 +449,7 @@ mod tests {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(7);
         let mut times: Vec<f64> = (0..500).map(|_| rng.random::<f64>()).collect();
         times[3] = f64::INFINITY;
-        let mut queue = EventQueue::new(&times);
+        let mut queue = EventQueue::new(times.iter().copied());
         let mut now = 0.0;
         for step in 0..20_000 {
             let (t, p) = queue.peek();
@@ -476,7 +485,7 @@ mod tests {
         let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
         let n = 1000;
         let mut times: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
-        let mut queue = EventQueue::new(&times);
+        let mut queue = EventQueue::new(times.iter().copied());
         let mut scale = 1.0;
         for _ in 0..100_000 {
             let (now, p) = queue.peek();
@@ -499,7 +508,7 @@ mod tests {
     #[test]
     fn far_events_behind_a_tiny_width_are_still_delivered() {
         let now = 2.7e7;
-        let mut queue = EventQueue::new(&[now, now + 1e-300, f64::INFINITY]);
+        let mut queue = EventQueue::new([now, now + 1e-300, f64::INFINITY].into_iter());
         queue.update(0, now + 1e8);
         queue.update(1, now + 2e8);
         queue.update(2, now + 3e8);
@@ -514,14 +523,14 @@ mod tests {
     #[test]
     fn an_empty_or_never_queue_reports_infinity() {
         assert_eq!(EventQueue::default().peek().0, f64::INFINITY);
-        let queue = EventQueue::new(&[f64::INFINITY; 3]);
+        let queue = EventQueue::new([f64::INFINITY; 3].into_iter());
         assert_eq!(queue.peek().0, f64::INFINITY);
         assert!(queue.is_consistent(3));
     }
 
     #[test]
     fn a_queue_survives_serialisation() {
-        let queue = EventQueue::new(&[0.5, 2.0, 1e9, f64::INFINITY]);
+        let queue = EventQueue::new([0.5, 2.0, 1e9, f64::INFINITY].into_iter());
         let bytes = postcard::to_allocvec(&queue).unwrap();
         let back: EventQueue = postcard::from_bytes(&bytes).unwrap();
         assert!(back.is_consistent(4));
