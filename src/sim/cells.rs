@@ -9,8 +9,9 @@ use super::vector::Vector;
 
 pub const NONE: u32 = u32::MAX;
 
-/// Cells per side of a block of the head array's layout (see `Grid::axis_part`).
-const BLOCK: usize = 4;
+/// Cells of a block of the head array's layout along each axis, in 3D (see `Grid::axis_part`);
+/// 4 along every axis in 1D and 2D. A block's 16 heads are one cache line.
+const BLOCK_3D: [usize; 3] = [4, 2, 2];
 
 /// Up to 3^3 neighbouring cell indices.
 pub type CellSet = ([u32; 27], usize);
@@ -53,26 +54,32 @@ impl<const D: usize> Grid<D> {
         self.cells_per_side == 1
     }
 
-    /// Cells are stored in blocks of 4^D (4 × 4 × 4 in 3D), the blocks and the cells within
-    /// each in row order. A block's z-layer of heads is one cache line in 3D, so a
-    /// neighbourhood's 27 heads lie in 3, 6 or 12 lines (6.75 on average) against about 10 in
-    /// plain row order, and re-sorting the particles by cell keeps neighbours closer in
-    /// memory. Each axis adds its own part to the index: with the axis's strides
-    /// between blocks and between cells of a block, from [`Self::strides`].
+    /// Cells are stored in blocks ([`Self::block_side`] cells along each axis: 4 × 2 × 2 in
+    /// 3D, 4 × 4 in 2D), the blocks and the cells within each in row order. A block's heads
+    /// are one cache line, so a neighbourhood's 27 heads lie in 4 or 8 lines in 3D, 6 on
+    /// average (4 × 4 × 4 blocks, a line per z-layer: 6.75; plain row order: about 10), and
+    /// re-sorting the particles by cell keeps neighbours closer in memory. Each axis adds its
+    /// own part to the index: with its block side and its strides between blocks and between
+    /// cells of a block, from [`Self::strides`].
     #[inline(always)]
-    fn axis_part(c: u32, (block_stride, cell_stride): (u32, u32)) -> u32 {
-        (c / BLOCK as u32) * block_stride + (c % BLOCK as u32) * cell_stride
+    fn axis_part(c: u32, (side, block_stride, cell_stride): (u32, u32, u32)) -> u32 {
+        (c / side) * block_stride + (c % side) * cell_stride
     }
 
     #[inline(always)]
-    fn strides(&self) -> [(u32, u32); D] {
-        let blocks_per_side = self.cells_per_side.div_ceil(BLOCK) as u32;
-        let mut block_stride = (BLOCK as u32).pow(D as u32);
+    fn block_side(axis: usize) -> usize {
+        if D == 3 { BLOCK_3D[axis] } else { 4 }
+    }
+
+    #[inline(always)]
+    fn strides(&self) -> [(u32, u32, u32); D] {
+        let mut block_stride: u32 = (0..D).map(|k| Self::block_side(k) as u32).product();
         let mut cell_stride = 1;
-        std::array::from_fn(|_| {
-            let axis = (block_stride, cell_stride);
-            block_stride *= blocks_per_side;
-            cell_stride *= BLOCK as u32;
+        std::array::from_fn(|k| {
+            let side = Self::block_side(k);
+            let axis = (side as u32, block_stride, cell_stride);
+            block_stride *= self.cells_per_side.div_ceil(side) as u32;
+            cell_stride *= side as u32;
             axis
         })
     }
@@ -80,7 +87,10 @@ impl<const D: usize> Grid<D> {
     /// Heads for `cells_per_side` cells per side, the last blocks padded with cells that no
     /// coordinate reaches; `None` if that many do not fit in memory's address range.
     fn head_len(cells_per_side: usize) -> Option<usize> {
-        (cells_per_side.div_ceil(BLOCK) * BLOCK).checked_pow(D as u32)
+        (0..D).try_fold(1usize, |len, k| {
+            let side = Self::block_side(k);
+            len.checked_mul(cells_per_side.div_ceil(side) * side)
+        })
     }
 
     #[inline(always)]
@@ -294,6 +304,30 @@ mod tests {
             }
         }
         assert_eq!(seen.iter().filter(|&&s| s).count(), 1000);
+    }
+
+    /// What the layout is for: a 3D neighbourhood's 27 heads lie in 4 or 8 cache lines of 16
+    /// heads, 6 on average over all centres.
+    #[test]
+    fn a_neighbourhood_spans_six_lines_of_heads_on_average() {
+        const SIDE: u32 = 16;
+        const HEADS_PER_LINE: u32 = 16;
+        let grid = Grid::<3>::new(SIDE as f64, 1.0, 0);
+        let mut total = 0;
+        for x in 0..SIDE {
+            for y in 0..SIDE {
+                for z in 0..SIDE {
+                    let (cells, len) = grid.neighbourhood(&[x, y, z]);
+                    let mut lines: Vec<u32> =
+                        cells[..len].iter().map(|c| c / HEADS_PER_LINE).collect();
+                    lines.sort();
+                    lines.dedup();
+                    assert!([4, 8].contains(&lines.len()), "{x} {y} {z}: {lines:?}");
+                    total += lines.len();
+                }
+            }
+        }
+        assert_eq!(total, 6 * (SIDE * SIDE * SIDE) as usize);
     }
 
     #[test]
