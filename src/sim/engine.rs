@@ -525,12 +525,7 @@ impl<const D: usize> Simulation<D> {
             self.predictions.swap(i, j);
             self.grid.coord.swap(i, j);
         });
-        shorten(&mut self.bodies, live);
-        shorten(&mut self.mass, live);
-        shorten(&mut self.last_collision, live);
-        shorten(&mut self.predictions, live);
-        shorten(&mut self.alive, live);
-        self.alive.fill(true);
+        self.keep_first(live);
         self.grid.relink(live);
         self.queue
             .rebuild(event_times(&self.predictions, &self.alive));
@@ -987,8 +982,7 @@ impl<const D: usize> Simulation<D> {
         keep_alive(&mut self.last_collision, &self.alive);
         keep_alive(&mut self.predictions, &self.alive);
         let live = self.bodies.len();
-        shorten(&mut self.alive, live);
-        self.alive.fill(true);
+        self.keep_first(live);
         let (now, box_len) = (self.time, self.box_len);
         for b in &mut self.bodies {
             b.pos = add_scaled(&b.pos, now - b.time, &b.vel).map(|x| x.rem_euclid(box_len));
@@ -1000,6 +994,17 @@ impl<const D: usize> Simulation<D> {
         self.n_alive = live;
         self.build_grid();
         tracked
+    }
+
+    /// Cuts every particle array but the grid's to its first `live` elements, all of them live,
+    /// freeing room as [`free_unused_room`] says.
+    fn keep_first(&mut self, live: usize) {
+        shorten(&mut self.bodies, live);
+        shorten(&mut self.mass, live);
+        shorten(&mut self.last_collision, live);
+        shorten(&mut self.predictions, live);
+        shorten(&mut self.alive, live);
+        self.alive.fill(true);
     }
 
     /// A fresh grid for the largest sphere and the live density, all particles live and wrapped
@@ -1080,14 +1085,14 @@ fn event_times<'a>(
     })
 }
 
-/// Drops the elements of merged particles, keeping the order of the others.
+/// Drops the elements of merged particles, keeping the order of the others (their room is
+/// left to [`free_unused_room`]).
 fn keep_alive<T>(items: &mut Vec<T>, alive: &[bool]) {
     let mut index = 0;
     items.retain(|_| {
         index += 1;
         alive[index - 1]
     });
-    free_unused_room(items);
 }
 
 fn shorten<T>(items: &mut Vec<T>, len: usize) {
@@ -1146,9 +1151,11 @@ mod tests {
             &mut items,
             &[true, false, true, true, false, false, false, false],
         );
+        super::free_unused_room(&mut items);
         assert_eq!(items, [0, 2, 3]);
         assert_eq!(items.capacity(), 8);
         super::keep_alive(&mut items, &[true, false, true]);
+        super::free_unused_room(&mut items);
         assert_eq!(items, [0, 3]);
         assert!(items.capacity() < 8);
     }
