@@ -156,10 +156,10 @@ fn check_memory(n: usize) -> anyhow::Result<()> {
             available as f64 / (1u64 << 30) as f64
         )));
     }
-    if n >= u32::MAX as usize {
+    if n > crate::sim::cells::MAX_PARTICLES {
         return Err(usage(format!(
             "--n {n} is too many; at most {} particles",
-            u32::MAX - 1
+            crate::sim::cells::MAX_PARTICLES
         )));
     }
     Ok(())

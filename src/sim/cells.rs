@@ -9,6 +9,39 @@ use super::vector::Vector;
 
 pub const NONE: u32 = u32::MAX;
 
+/// Bits of a cell's head word that name its first member; the bits above count its members, so
+/// that a walk knows where a list ends without reading the last member's link (a cache miss
+/// per member: most cells hold one particle or none). It caps the particle count.
+const INDEX_BITS: u32 = 28;
+const INDEX_MASK: u32 = (1 << INDEX_BITS) - 1;
+pub const MAX_PARTICLES: usize = 1 << INDEX_BITS;
+/// A count this high means "at least this many" (only growing aggregates crowd small spheres
+/// into a cell sized for the largest); such a cell is recounted when it loses a member.
+const COUNT_SATURATED: u32 = u32::MAX >> INDEX_BITS;
+/// The head word of an empty cell.
+const EMPTY: u32 = 0;
+
+/// How many members follow the first in a cell of `count` members, for a walk that stops when
+/// none are left; an uncounted (saturated) cell gets more than any list holds, so that its walk
+/// runs to the [`NONE`] link instead.
+#[inline(always)]
+pub fn followers(count: u32) -> u32 {
+    if count == COUNT_SATURATED {
+        u32::MAX
+    } else {
+        count.wrapping_sub(1)
+    }
+}
+
+#[inline(always)]
+fn head_word(first: u32, count: u32) -> u32 {
+    if count == 0 {
+        EMPTY
+    } else {
+        first | count.min(COUNT_SATURATED) << INDEX_BITS
+    }
+}
+
 /// Cells of a block of the head array's layout along each axis, in 3D (see `Grid::axis_part`);
 /// 4 along every axis in 1D and 2D. A block's 16 heads are one cache line.
 const BLOCK_3D: [usize; 3] = [4, 2, 2];
@@ -21,7 +54,9 @@ pub struct Grid<const D: usize> {
     pub cells_per_side: usize,
     pub side: f64,
     box_len: f64,
-    pub head: Vec<u32>,
+    /// Per cell: its first member and its member count (see [`INDEX_BITS`]).
+    head: Vec<u32>,
+    /// Per particle: the next member of its cell, [`NONE`] after the last.
     pub next: Vec<u32>,
     prev: Vec<u32>,
     #[serde(with = "super::serde_arrays::flat")]
@@ -38,7 +73,7 @@ impl<const D: usize> Grid<D> {
             side: box_len / cells_per_side as f64,
             box_len,
             head: vec![
-                NONE;
+                EMPTY;
                 Self::head_len(cells_per_side)
                     .expect("the cell count overflows the address range")
             ],
@@ -118,27 +153,55 @@ impl<const D: usize> Grid<D> {
         (c as f64 * self.side, upper)
     }
 
+    /// The first member of `cell` and how many it holds (if [`COUNT_SATURATED`], at least that
+    /// many); the first is meaningless for an empty cell.
+    #[inline(always)]
+    pub fn list_start(&self, cell: usize) -> (u32, u32) {
+        let word = self.head[cell];
+        (word & INDEX_MASK, word >> INDEX_BITS)
+    }
+
+    /// The members of `cell`, first to last.
+    pub fn members(&self, cell: usize) -> impl Iterator<Item = usize> + '_ {
+        let (first, count) = self.list_start(cell);
+        std::iter::successors((count != 0).then_some(first as usize), |&k| {
+            let next = self.next[k];
+            (next != NONE).then_some(next as usize)
+        })
+    }
+
+    pub fn cells(&self) -> usize {
+        self.head.len()
+    }
+
     pub fn insert(&mut self, i: usize, coord: [u32; D]) {
         let cell = self.index(&coord);
         self.coord[i] = coord;
+        let (first, count) = self.list_start(cell);
         self.prev[i] = NONE;
-        self.next[i] = self.head[cell];
-        if self.head[cell] != NONE {
-            self.prev[self.head[cell] as usize] = i as u32;
+        self.next[i] = if count == 0 { NONE } else { first };
+        if count != 0 {
+            self.prev[first as usize] = i as u32;
         }
-        self.head[cell] = i as u32;
+        self.head[cell] = head_word(i as u32, count + 1);
     }
 
     pub fn remove(&mut self, i: usize) {
+        let cell = self.index(&self.coord[i]);
         let (p, n) = (self.prev[i], self.next[i]);
+        let (mut first, count) = self.list_start(cell);
         if p == NONE {
-            let cell = self.index(&self.coord[i]);
-            self.head[cell] = n;
+            first = n;
         } else {
             self.next[p as usize] = n;
         }
         if n != NONE {
             self.prev[n as usize] = p;
+        }
+        self.head[cell] = head_word(first, count - 1);
+        if count == COUNT_SATURATED {
+            let left = self.members(cell).take(COUNT_SATURATED as usize).count();
+            self.head[cell] = head_word(first, left as u32);
         }
     }
 
@@ -218,14 +281,14 @@ impl<const D: usize> Grid<D> {
         self.coord.truncate(n);
         self.next.truncate(n);
         self.prev.truncate(n);
-        self.head.fill(NONE);
+        self.head.fill(EMPTY);
         for i in (0..n).rev() {
             self.insert(i, self.coord[i]);
         }
     }
 
     /// Whether the lists are well formed for `n` particles: every link in range, every live
-    /// particle in the cell its coordinate names. Guards against damaged checkpoints.
+    /// particle in the cell its coordinate names, every count right. Guards against damaged checkpoints.
     pub fn is_consistent(&self, n: usize, alive: &[bool]) -> bool {
         if Self::head_len(self.cells_per_side) != Some(self.head.len())
             || [self.next.len(), self.prev.len(), self.coord.len()] != [n; 3]
@@ -234,13 +297,7 @@ impl<const D: usize> Grid<D> {
             return false;
         }
         let in_range = |k: u32| k == NONE || (k as usize) < n;
-        if !self
-            .head
-            .iter()
-            .chain(&self.next)
-            .chain(&self.prev)
-            .all(|&k| in_range(k))
-        {
+        if !self.next.iter().chain(&self.prev).all(|&k| in_range(k)) {
             return false;
         }
         if self
@@ -252,15 +309,21 @@ impl<const D: usize> Grid<D> {
             return false;
         }
         let mut seen = vec![false; n];
-        for (cell, &first) in self.head.iter().enumerate() {
-            let mut k = first;
-            while k != NONE {
-                let i = k as usize;
+        for cell in 0..self.head.len() {
+            let (first, count) = self.list_start(cell);
+            if count == 0 && self.head[cell] != EMPTY || count != 0 && first as usize >= n {
+                return false;
+            }
+            let mut members = 0;
+            for i in self.members(cell) {
                 if seen[i] || self.index(&self.coord[i]) != cell {
                     return false;
                 }
                 seen[i] = true;
-                k = self.next[i];
+                members += 1;
+            }
+            if members.min(COUNT_SATURATED) != count {
+                return false;
             }
         }
         seen == alive
@@ -358,12 +421,37 @@ mod tests {
             grid.insert(i, [4]);
         }
         grid.remove(1);
-        let mut members = vec![];
-        let mut k = grid.head[4];
-        while k != NONE {
-            members.push(k);
-            k = grid.next[k as usize];
+        let cell = grid.index(&[4]);
+        assert_eq!(grid.members(cell).collect::<Vec<_>>(), vec![2, 0]);
+        assert_eq!(grid.list_start(cell), (2, 2));
+        assert!(grid.is_consistent(3, &[true, false, true]));
+    }
+
+    /// A cell crowded past what its count can say (small spheres in a cell sized for a large
+    /// one) is recounted as it empties, so that the count is exact again below the cap.
+    #[test]
+    fn a_crowded_cell_is_counted_again_as_it_empties() {
+        let crowd = COUNT_SATURATED as usize + 3;
+        let mut grid = Grid::<2>::new(40.0, 10.0, crowd);
+        let all = vec![true; crowd];
+        for i in 0..crowd {
+            grid.insert(i, [1, 2]);
         }
-        assert_eq!(members, vec![2, 0]);
+        let cell = grid.index(&[1, 2]);
+        assert_eq!(grid.list_start(cell).1, COUNT_SATURATED);
+        assert!(grid.is_consistent(crowd, &all));
+        let mut alive = all;
+        for i in 0..crowd {
+            grid.remove(i);
+            alive[i] = false;
+            let left = crowd - 1 - i;
+            assert_eq!(grid.members(cell).count(), left);
+            assert_eq!(
+                grid.list_start(cell).1,
+                left.min(COUNT_SATURATED as usize) as u32
+            );
+            assert!(grid.is_consistent(crowd, &alive));
+        }
+        assert_eq!(grid.head[cell], EMPTY);
     }
 }

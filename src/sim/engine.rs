@@ -9,7 +9,9 @@
 use rand::SeedableRng;
 use rand_pcg::Pcg64;
 
-use super::cells::{Grid, NONE};
+use std::hint::select_unpredictable;
+
+use super::cells::{self, Grid, NONE};
 use super::collide::{
     CollapseGuard, CollisionRule, bounce, contact_time_before, may_touch_before, merge,
 };
@@ -84,6 +86,8 @@ pub enum SimError {
     BadParticle { index: usize, what: &'static str },
     #[error("particles {i} and {j} overlap in the initial state")]
     InitialOverlap { i: usize, j: usize },
+    #[error("{n} particles are too many; at most {}", cells::MAX_PARTICLES)]
+    TooMany { n: usize },
 }
 
 /// Event counts since the start.
@@ -213,6 +217,9 @@ impl<const D: usize> Simulation<D> {
         rule: CollisionRule,
         particles: Vec<Particle<D>>,
     ) -> Result<Self, SimError> {
+        if particles.len() > cells::MAX_PARTICLES {
+            return Err(SimError::TooMany { n: particles.len() });
+        }
         for (index, p) in particles.iter().enumerate() {
             let finite = |v: &Vector<D>| v.iter().all(|x| x.is_finite());
             let what = if !finite(&p.pos) {
@@ -495,12 +502,10 @@ impl<const D: usize> Simulation<D> {
         // arrays lose at the end.
         let mut new_index = vec![NONE; self.bodies.len()];
         let mut next_index = 0;
-        for &first in &self.grid.head {
-            let mut k = first;
-            while k != NONE {
-                new_index[k as usize] = next_index;
+        for cell in 0..self.grid.cells() {
+            for k in self.grid.members(cell) {
+                new_index[k] = next_index;
                 next_index += 1;
-                k = self.grid.next[k as usize];
             }
         }
         let live = next_index as usize;
@@ -644,11 +649,7 @@ impl<const D: usize> Simulation<D> {
     #[inline(always)]
     fn for_each_in_cells(&self, cells: &[u32], mut f: impl FnMut(usize)) {
         for &c in cells {
-            let mut k = self.grid.head[c as usize];
-            while k != NONE {
-                f(k as usize);
-                k = self.grid.next[k as usize];
-            }
+            self.grid.members(c as usize).for_each(&mut f);
         }
     }
 
@@ -703,6 +704,8 @@ impl<const D: usize> Simulation<D> {
                     may_touch_before(&dr, &dv, 0.5 * (bi.diameter + bk.diameter), horizon) as usize;
             }
             for &k in &close[..n_close] {
+                // The partner's collision count is read once the scan ends: ask for it now.
+                prefetch(&sim.predictions[k as usize].count);
                 let t = sim.pair_time(i, k as usize, best);
                 if t < best {
                     best = t;
@@ -713,12 +716,16 @@ impl<const D: usize> Simulation<D> {
         // The cell lists are walked all at once, one member of each per round, with the lists
         // that ended dropped without a branch: how many members a cell holds is as random as
         // the coin toss above, and a walk list by list mispredicts the end of nearly every one.
+        // Each cursor knows how many members follow it, so the last member's link, a cache
+        // miss, is never read.
         let mut cursors = [NONE; 27];
+        let mut followers = [0u32; 27];
         let mut live = 0;
         for &c in cells {
-            let k = self.grid.head[c as usize];
-            cursors[live] = k;
-            live += (k != NONE) as usize;
+            let (first, members) = self.grid.list_start(c as usize);
+            cursors[live] = first;
+            followers[live] = cells::followers(members);
+            live += (members != 0) as usize;
         }
         while live > 0 {
             if count + live > CHUNK {
@@ -727,12 +734,16 @@ impl<const D: usize> Simulation<D> {
             }
             let mut still = 0;
             for a in 0..live {
-                let k = cursors[a];
+                let (k, left) = (cursors[a], followers[a]);
                 self.prefetch_body(k as usize);
                 candidates[count] = k;
                 count += (k as usize != i) as usize;
-                let next = self.grid.next[k as usize];
+                // Where none follow, a read of i's own link, in cache, stands in for k's.
+                let more = left != 0;
+                let link = self.grid.next[select_unpredictable(more, k, i as u32) as usize];
+                let next = select_unpredictable(more, link, NONE);
                 cursors[still] = next;
+                followers[still] = left.wrapping_sub(1);
                 still += (next != NONE) as usize;
             }
             live = still;
