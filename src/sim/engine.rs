@@ -124,7 +124,7 @@ pub struct Simulation<const D: usize> {
     rule: CollisionRule,
     time: f64,
     bodies: Vec<Body<D>>,
-    mass: Vec<f64>,
+    mass: Masses,
     last_collision: Vec<f64>,
     alive: Vec<bool>,
     predictions: Vec<Prediction>,
@@ -239,7 +239,7 @@ impl<const D: usize> Simulation<D> {
         }
         let n = particles.len();
         let max_diameter = particles.iter().map(|p| p.diameter).fold(0.0, f64::max);
-        let mass = particles.iter().map(|p| p.mass).collect();
+        let mass = Masses::new(&particles, rule);
         // The input is consumed here, before the other arrays exist: at peak memory it and the
         // engine's arrays never coexist.
         let bodies = particles
@@ -294,12 +294,11 @@ impl<const D: usize> Simulation<D> {
     pub fn validate(&self) -> Result<(), String> {
         let n = self.bodies.len();
         let lengths = [
-            self.mass.len(),
             self.last_collision.len(),
             self.alive.len(),
             self.predictions.len(),
         ];
-        if lengths != [n; 4] {
+        if lengths != [n; 3] || !self.mass.fits(n, self.rule) {
             return Err("particle arrays differ in length".into());
         }
         if self.alive.iter().filter(|&&a| a).count() != self.n_alive {
@@ -360,7 +359,7 @@ impl<const D: usize> Simulation<D> {
 
     pub fn kinetic_energy(&self) -> f64 {
         self.live()
-            .map(|i| 0.5 * self.mass[i] * norm2(&self.bodies[i].vel))
+            .map(|i| 0.5 * self.mass.of(i) * norm2(&self.bodies[i].vel))
             .sum()
     }
 
@@ -368,20 +367,20 @@ impl<const D: usize> Simulation<D> {
     pub fn velocity_moments(&self) -> (f64, f64) {
         self.live().fold((0.0, 0.0), |(mv2, v2), i| {
             let s = norm2(&self.bodies[i].vel);
-            (mv2 + self.mass[i] * s, v2 + s)
+            (mv2 + self.mass.of(i) * s, v2 + s)
         })
     }
 
     pub fn momentum(&self) -> Vector<D> {
         std::array::from_fn(|k| {
             self.live()
-                .map(|i| self.mass[i] * self.bodies[i].vel[k])
+                .map(|i| self.mass.of(i) * self.bodies[i].vel[k])
                 .sum()
         })
     }
 
     pub fn total_mass(&self) -> f64 {
-        self.live().map(|i| self.mass[i]).sum()
+        self.live().map(|i| self.mass.of(i)).sum()
     }
 
     /// Σ σ^d over particles: proportional to the volume they fill.
@@ -412,7 +411,7 @@ impl<const D: usize> Simulation<D> {
                 pos: self.position_now(i),
                 vel: self.bodies[i].vel,
                 diameter: self.bodies[i].diameter,
-                mass: self.mass[i],
+                mass: self.mass.of(i),
             })
             .collect()
     }
@@ -432,7 +431,7 @@ impl<const D: usize> Simulation<D> {
                 .iter()
                 .map(|&i| self.bodies[i].diameter as f32)
                 .collect(),
-            masses: live.iter().map(|&i| self.mass[i] as f32).collect(),
+            masses: live.iter().map(|&i| self.mass.of(i) as f32).collect(),
         }
     }
 
@@ -868,7 +867,7 @@ impl<const D: usize> Simulation<D> {
                     self.counters.worst_contact_error.max(contact_error);
                 let normal_speed = (dot(&dr, &dv) / distance).abs();
                 let e = guard.effective_restitution(e, since, normal_speed);
-                let b = bounce(&dr, &dv, self.mass[i], self.mass[j], e);
+                let b = bounce(&dr, &dv, self.mass.of(i), self.mass.of(j), e);
                 self.bodies[i].vel = add_scaled(&self.bodies[i].vel, 1.0, &b.dv_i);
                 self.bodies[j].vel = add_scaled(&self.bodies[j].vel, 1.0, &b.dv_j);
                 self.virial += b.virial;
@@ -915,8 +914,8 @@ impl<const D: usize> Simulation<D> {
             &dr,
             &bi.vel,
             &bj.vel,
-            self.mass[i],
-            self.mass[j],
+            self.mass.of(i),
+            self.mass.of(j),
             bi.diameter,
             bj.diameter,
         );
@@ -934,7 +933,7 @@ impl<const D: usize> Simulation<D> {
             time: self.time,
             diameter: m.diameter,
         };
-        self.mass[i] = m.mass;
+        self.mass.set(i, m.mass);
         self.last_collision[i] = self.time;
         self.predictions[i].count += 1;
         self.max_diameter = self.max_diameter.max(m.diameter);
@@ -989,7 +988,7 @@ impl<const D: usize> Simulation<D> {
         let tracked = self.alive[..track].iter().filter(|&&alive| alive).count();
         // In place, so that memory never holds a second copy of an array.
         keep_alive(&mut self.bodies, &self.alive);
-        keep_alive(&mut self.mass, &self.alive);
+        self.mass.keep_alive(&self.alive);
         keep_alive(&mut self.last_collision, &self.alive);
         keep_alive(&mut self.predictions, &self.alive);
         let live = self.bodies.len();
@@ -1011,7 +1010,7 @@ impl<const D: usize> Simulation<D> {
     /// freeing room as [`free_unused_room`] says.
     fn keep_first(&mut self, live: usize) {
         shorten(&mut self.bodies, live);
-        shorten(&mut self.mass, live);
+        self.mass.shorten(live);
         shorten(&mut self.last_collision, live);
         shorten(&mut self.predictions, live);
         shorten(&mut self.alive, live);
@@ -1073,12 +1072,80 @@ impl<const D: usize> Simulation<D> {
     /// Memory held by the engine, in bytes.
     pub fn bytes(&self) -> usize {
         self.bodies.capacity() * std::mem::size_of::<Body<D>>()
-            + self.mass.capacity() * 8
+            + self.mass.bytes()
             + self.last_collision.capacity() * 8
             + self.alive.capacity()
             + self.predictions.capacity() * std::mem::size_of::<Prediction>()
             + self.grid.bytes()
             + self.queue.bytes()
+    }
+}
+
+/// The particles' masses. A granular gas never changes them and starts them equal: one value
+/// then serves all, sparing 8 bytes per particle and, at every collision, a read of the
+/// partner's. Aggregation, whose merges make them differ, keeps one per particle.
+#[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+enum Masses {
+    Equal(f64),
+    Each(Vec<f64>),
+}
+
+impl Masses {
+    fn new<const D: usize>(particles: &[Particle<D>], rule: CollisionRule) -> Self {
+        let first = particles.first().map_or(1.0, |p| p.mass);
+        if rule != CollisionRule::Merge && particles.iter().all(|p| p.mass == first) {
+            Masses::Equal(first)
+        } else {
+            Masses::Each(particles.iter().map(|p| p.mass).collect())
+        }
+    }
+
+    #[inline(always)]
+    fn of(&self, i: usize) -> f64 {
+        match self {
+            Masses::Equal(mass) => *mass,
+            Masses::Each(masses) => masses[i],
+        }
+    }
+
+    fn set(&mut self, i: usize, mass: f64) {
+        match self {
+            Masses::Each(masses) => masses[i] = mass,
+            Masses::Equal(_) => unreachable!("only merges change masses, and merging keeps each"),
+        }
+    }
+
+    /// Whether this can be the masses of `n` particles under `rule`.
+    fn fits(&self, n: usize, rule: CollisionRule) -> bool {
+        match self {
+            Masses::Equal(mass) => rule != CollisionRule::Merge && *mass > 0.0 && mass.is_finite(),
+            Masses::Each(masses) => masses.len() == n,
+        }
+    }
+
+    fn swap(&mut self, i: usize, j: usize) {
+        if let Masses::Each(masses) = self {
+            masses.swap(i, j);
+        }
+    }
+
+    fn keep_alive(&mut self, alive: &[bool]) {
+        if let Masses::Each(masses) = self {
+            keep_alive(masses, alive);
+        }
+    }
+
+    fn shorten(&mut self, len: usize) {
+        if let Masses::Each(masses) = self {
+            shorten(masses, len);
+        }
+    }
+
+    fn bytes(&self) -> usize {
+        match self {
+            Masses::Equal(_) => 0,
+            Masses::Each(masses) => masses.capacity() * 8,
+        }
     }
 }
 
@@ -1169,5 +1236,39 @@ mod tests {
         super::free_unused_room(&mut items);
         assert_eq!(items, [0, 3]);
         assert!(items.capacity() < 8);
+    }
+
+    /// A gas of equal masses stores one mass; a gas of unequal ones, and aggregation, one per
+    /// particle, and a state whose masses cannot be its own is refused.
+    #[test]
+    fn masses_are_stored_once_only_where_they_stay_equal() {
+        use super::{CollapseGuard, CollisionRule, Masses, Particle, Simulation};
+        let gas = CollisionRule::Restitution {
+            e: 0.8,
+            guard: CollapseGuard::default(),
+        };
+        let particles = |mass: fn(f64) -> f64| -> Vec<Particle<1>> {
+            (0..8)
+                .map(|k| Particle {
+                    pos: [2.5 * k as f64],
+                    vel: [(1.3 * k as f64).sin()],
+                    diameter: 1.0,
+                    mass: mass(k as f64),
+                })
+                .collect()
+        };
+        let equal = particles(|_| 2.0);
+        let unequal = particles(|k| 1.0 + k);
+        assert_eq!(Masses::new(&equal, gas), Masses::Equal(2.0));
+        assert!(matches!(Masses::new(&unequal, gas), Masses::Each(m) if m.len() == 8));
+        assert!(matches!(
+            Masses::new(&equal, CollisionRule::Merge),
+            Masses::Each(_)
+        ));
+        let mut sim = Simulation::from_particles(20.0, gas, equal).unwrap();
+        assert_eq!(sim.total_mass(), 16.0);
+        assert!(sim.validate().is_ok());
+        sim.rule = CollisionRule::Merge;
+        assert!(sim.validate().is_err());
     }
 }
