@@ -288,7 +288,8 @@ impl<const D: usize> Grid<D> {
     }
 
     /// Whether the lists are well formed for `n` particles: every link in range, every live
-    /// particle in the cell its coordinate names, every count right. Guards against damaged checkpoints.
+    /// particle in the cell its coordinate names, every count right. Guards against damaged
+    /// checkpoints.
     pub fn is_consistent(&self, n: usize, alive: &[bool]) -> bool {
         if Self::head_len(self.cells_per_side) != Some(self.head.len())
             || [self.next.len(), self.prev.len(), self.coord.len()] != [n; 3]
@@ -311,7 +312,7 @@ impl<const D: usize> Grid<D> {
         let mut seen = vec![false; n];
         for cell in 0..self.head.len() {
             let (first, count) = self.list_start(cell);
-            if count == 0 && self.head[cell] != EMPTY || count != 0 && first as usize >= n {
+            if (count == 0 && self.head[cell] != EMPTY) || (count != 0 && first as usize >= n) {
                 return false;
             }
             let mut members = 0;
