@@ -565,6 +565,9 @@ impl<const D: usize> Simulation<D> {
             return Ok(());
         }
         let j = p.partner as usize;
+        // Asked for before the staleness check, so that the partner's misses overlap its own.
+        self.prefetch_body(j);
+        prefetch(&self.grid.coord[j]);
         if self.alive[j] && self.predictions[j].count == p.partner_count {
             self.collide(i, j)
         } else {
