@@ -298,8 +298,11 @@ impl<const D: usize> Simulation<D> {
             self.alive.len(),
             self.predictions.len(),
         ];
-        if lengths != [n; 3] || !self.mass.fits(n, self.rule) {
+        if lengths != [n; 3] {
             return Err("particle arrays differ in length".into());
+        }
+        if !self.mass.fits(n, self.rule) {
+            return Err("the masses do not fit the particles or the collision rule".into());
         }
         if self.alive.iter().filter(|&&a| a).count() != self.n_alive {
             return Err("the live-particle count does not match".into());
@@ -565,7 +568,8 @@ impl<const D: usize> Simulation<D> {
             return Ok(());
         }
         let j = p.partner as usize;
-        // Asked for before the staleness check, so that the partner's misses overlap its own.
+        // Asked for before the staleness check, so that these misses overlap the check's read
+        // of the partner's prediction.
         self.prefetch_body(j);
         prefetch(&self.grid.coord[j]);
         if self.alive[j] && self.predictions[j].count == p.partner_count {
