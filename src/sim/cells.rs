@@ -56,9 +56,10 @@ pub struct Grid<const D: usize> {
     box_len: f64,
     /// Per cell: its first member and its member count (see [`INDEX_BITS`]).
     head: Vec<u32>,
-    /// Per particle: the next member of its cell, [`NONE`] after the last.
+    /// Per particle: the next member of its cell, [`NONE`] after the last. Singly linked: most
+    /// cells hold one particle or none, so a removal rarely walks, and a back link would be one
+    /// more cache line to read and write at every crossing.
     pub next: Vec<u32>,
-    prev: Vec<u32>,
     #[serde(with = "super::serde_arrays::flat")]
     pub coord: Vec<[u32; D]>,
 }
@@ -78,7 +79,6 @@ impl<const D: usize> Grid<D> {
                     .expect("the cell count overflows the address range")
             ],
             next: vec![NONE; capacity],
-            prev: vec![NONE; capacity],
             coord: vec![[0; D]; capacity],
         }
     }
@@ -178,25 +178,27 @@ impl<const D: usize> Grid<D> {
         let cell = self.index(&coord);
         self.coord[i] = coord;
         let (first, count) = self.list_start(cell);
-        self.prev[i] = NONE;
         self.next[i] = if count == 0 { NONE } else { first };
-        if count != 0 {
-            self.prev[first as usize] = i as u32;
-        }
         self.head[cell] = head_word(i as u32, count + 1);
     }
 
     pub fn remove(&mut self, i: usize) {
         let cell = self.index(&self.coord[i]);
-        let (p, n) = (self.prev[i], self.next[i]);
         let (mut first, count) = self.list_start(cell);
-        if p == NONE {
-            first = n;
-        } else {
-            self.next[p as usize] = n;
+        // A lone member (most often) leaves an empty cell without a link read.
+        if count == 1 {
+            self.head[cell] = EMPTY;
+            return;
         }
-        if n != NONE {
-            self.prev[n as usize] = p;
+        let after = self.next[i];
+        if first == i as u32 {
+            first = after;
+        } else {
+            let mut before = first as usize;
+            while self.next[before] != i as u32 {
+                before = self.next[before] as usize;
+            }
+            self.next[before] = after;
         }
         self.head[cell] = head_word(first, count - 1);
         if count == COUNT_SATURATED {
@@ -280,7 +282,6 @@ impl<const D: usize> Grid<D> {
     pub fn relink(&mut self, n: usize) {
         self.coord.truncate(n);
         self.next.truncate(n);
-        self.prev.truncate(n);
         self.head.fill(EMPTY);
         for i in (0..n).rev() {
             self.insert(i, self.coord[i]);
@@ -292,13 +293,13 @@ impl<const D: usize> Grid<D> {
     /// checkpoints.
     pub fn is_consistent(&self, n: usize, alive: &[bool]) -> bool {
         if Self::head_len(self.cells_per_side) != Some(self.head.len())
-            || [self.next.len(), self.prev.len(), self.coord.len()] != [n; 3]
+            || [self.next.len(), self.coord.len()] != [n; 2]
             || !(self.side > 0.0 && self.box_len > 0.0)
         {
             return false;
         }
         let in_range = |k: u32| k == NONE || (k as usize) < n;
-        if !self.next.iter().chain(&self.prev).all(|&k| in_range(k)) {
+        if !self.next.iter().all(|&k| in_range(k)) {
             return false;
         }
         if self
@@ -331,7 +332,7 @@ impl<const D: usize> Grid<D> {
     }
 
     pub fn bytes(&self) -> usize {
-        (self.head.capacity() + self.next.capacity() + self.prev.capacity()) * 4
+        (self.head.capacity() + self.next.capacity()) * 4
             + self.coord.capacity() * std::mem::size_of::<[u32; D]>()
     }
 }
@@ -426,6 +427,15 @@ mod tests {
         assert_eq!(grid.members(cell).collect::<Vec<_>>(), vec![2, 0]);
         assert_eq!(grid.list_start(cell), (2, 2));
         assert!(grid.is_consistent(3, &[true, false, true]));
+        grid.remove(0);
+        assert_eq!(grid.members(cell).collect::<Vec<_>>(), vec![2]);
+        assert!(grid.is_consistent(3, &[false, false, true]));
+        grid.insert(1, [4]);
+        grid.remove(1);
+        assert!(grid.is_consistent(3, &[false, false, true]));
+        grid.remove(2);
+        assert_eq!(grid.list_start(cell).1, 0);
+        assert!(grid.is_consistent(3, &[false; 3]));
     }
 
     /// A cell crowded past what its count can say (small spheres in a cell sized for a large
