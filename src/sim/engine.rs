@@ -36,10 +36,14 @@ struct Body<const D: usize> {
     diameter: f64,
 }
 
+/// A particle's own event state, read at each of its events and at each of its partners'
+/// (the staleness check): one half cache line. The crossing time is not kept: it is a function
+/// of the body and the cell, and the queue holds the earlier of the two times.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 struct Prediction {
     collision_time: f64,
-    crossing_time: f64,
+    /// When the particle last collided (the collapse guard's clock).
+    last_collision: f64,
     partner: u32,
     partner_count: u32,
     /// Collisions this particle has had; predictions with it made before then are stale.
@@ -50,7 +54,7 @@ struct Prediction {
 
 const NO_PREDICTION: Prediction = Prediction {
     collision_time: f64::INFINITY,
-    crossing_time: f64::INFINITY,
+    last_collision: f64::NEG_INFINITY,
     partner: NONE,
     partner_count: 0,
     count: 0,
@@ -125,7 +129,6 @@ pub struct Simulation<const D: usize> {
     time: f64,
     bodies: Vec<Body<D>>,
     mass: Masses,
-    last_collision: Vec<f64>,
     alive: Vec<bool>,
     predictions: Vec<Prediction>,
     grid: Grid<D>,
@@ -257,7 +260,6 @@ impl<const D: usize> Simulation<D> {
             time: 0.0,
             bodies,
             mass,
-            last_collision: vec![f64::NEG_INFINITY; n],
             alive: vec![true; n],
             predictions: vec![NO_PREDICTION; n],
             grid: Grid::new(box_len, box_len, 0),
@@ -293,12 +295,7 @@ impl<const D: usize> Simulation<D> {
     /// damaged one is refused instead of failing later.
     pub fn validate(&self) -> Result<(), String> {
         let n = self.bodies.len();
-        let lengths = [
-            self.last_collision.len(),
-            self.alive.len(),
-            self.predictions.len(),
-        ];
-        if lengths != [n; 3] {
+        if [self.alive.len(), self.predictions.len()] != [n; 2] {
             return Err("particle arrays differ in length".into());
         }
         if !self.mass.fits(n, self.rule) {
@@ -528,14 +525,12 @@ impl<const D: usize> Simulation<D> {
         permute(&mut new_index, |i, j| {
             self.bodies.swap(i, j);
             self.mass.swap(i, j);
-            self.last_collision.swap(i, j);
             self.predictions.swap(i, j);
             self.grid.coord.swap(i, j);
         });
         self.keep_first(live);
         self.grid.relink(live);
-        self.queue
-            .rebuild(event_times(&self.predictions, &self.alive));
+        self.rebuild_queue();
         self.next_reorder = self.counters.events + Self::REORDER_EVENTS_PER_PARTICLE * live as u64;
     }
 
@@ -563,7 +558,9 @@ impl<const D: usize> Simulation<D> {
             self.queue.prefetch_entry(n);
         }
         let p = self.predictions[i];
-        if p.crossing_time <= p.collision_time {
+        // The event is a collision at its predicted time, else a crossing (a crossing at the
+        // very instant of the collision comes after it).
+        if t < p.collision_time {
             self.cross(i);
             return Ok(());
         }
@@ -820,7 +817,6 @@ impl<const D: usize> Simulation<D> {
     fn file(&mut self, i: usize) {
         let (t, code) = self.crossing(i);
         let p = &mut self.predictions[i];
-        p.crossing_time = t;
         p.crossing = code;
         self.queue.update(i, p.collision_time.min(t));
     }
@@ -861,7 +857,8 @@ impl<const D: usize> Simulation<D> {
                 self.advance_body(j);
                 let dr = minimum_image(sub(&self.bodies[j].pos, &self.bodies[i].pos), self.box_len);
                 let dv = sub(&self.bodies[j].vel, &self.bodies[i].vel);
-                let since = self.time - self.last_collision[i].max(self.last_collision[j]);
+                let last = self.predictions[i].last_collision;
+                let since = self.time - last.max(self.predictions[j].last_collision);
                 let distance = norm2(&dr).sqrt();
                 let contact_error =
                     (distance / (0.5 * (self.bodies[i].diameter + self.bodies[j].diameter)) - 1.0)
@@ -879,10 +876,11 @@ impl<const D: usize> Simulation<D> {
                 self.bodies[j].vel = add_scaled(&self.bodies[j].vel, 1.0, &b.dv_j);
                 self.virial += b.virial;
                 self.energy_lost += b.energy_loss;
-                self.last_collision[i] = self.time;
-                self.last_collision[j] = self.time;
-                self.predictions[i].count += 1;
-                self.predictions[j].count += 1;
+                for k in [i, j] {
+                    let p = &mut self.predictions[k];
+                    p.last_collision = self.time;
+                    p.count += 1;
+                }
                 self.predict(i);
                 self.predict(j);
                 Ok(())
@@ -941,7 +939,7 @@ impl<const D: usize> Simulation<D> {
             diameter: m.diameter,
         };
         self.mass.set(i, m.mass);
-        self.last_collision[i] = self.time;
+        self.predictions[i].last_collision = self.time;
         self.predictions[i].count += 1;
         self.max_diameter = self.max_diameter.max(m.diameter);
         self.check_size()?;
@@ -996,7 +994,6 @@ impl<const D: usize> Simulation<D> {
         // In place, so that memory never holds a second copy of an array.
         keep_alive(&mut self.bodies, &self.alive);
         self.mass.keep_alive(&self.alive);
-        keep_alive(&mut self.last_collision, &self.alive);
         keep_alive(&mut self.predictions, &self.alive);
         let live = self.bodies.len();
         self.keep_first(live);
@@ -1018,7 +1015,6 @@ impl<const D: usize> Simulation<D> {
     fn keep_first(&mut self, live: usize) {
         shorten(&mut self.bodies, live);
         self.mass.shorten(live);
-        shorten(&mut self.last_collision, live);
         shorten(&mut self.predictions, live);
         shorten(&mut self.alive, live);
         self.alive.fill(true);
@@ -1067,20 +1063,29 @@ impl<const D: usize> Simulation<D> {
             }
             let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
             self.scan_cells(i, &cells[..len]);
-            let (tc, code) = self.crossing(i);
-            let p = &mut self.predictions[i];
-            p.crossing_time = tc;
-            p.crossing = code;
+            self.predictions[i].crossing = self.crossing(i).1;
         }
-        self.queue
-            .rebuild(event_times(&self.predictions, &self.alive));
+        self.rebuild_queue();
+    }
+
+    /// Files every particle afresh with its next event time, the earlier of its predictions
+    /// (none for the merged).
+    fn rebuild_queue(&mut self) {
+        let mut queue = std::mem::take(&mut self.queue);
+        queue.rebuild((0..self.bodies.len()).map(|i| {
+            if self.alive[i] {
+                self.predictions[i].collision_time.min(self.crossing(i).0)
+            } else {
+                f64::INFINITY
+            }
+        }));
+        self.queue = queue;
     }
 
     /// Memory held by the engine, in bytes.
     pub fn bytes(&self) -> usize {
         self.bodies.capacity() * std::mem::size_of::<Body<D>>()
             + self.mass.bytes()
-            + self.last_collision.capacity() * 8
             + self.alive.capacity()
             + self.predictions.capacity() * std::mem::size_of::<Prediction>()
             + self.grid.bytes()
@@ -1154,20 +1159,6 @@ impl Masses {
             Masses::Each(masses) => masses.capacity() * 8,
         }
     }
-}
-
-/// Each particle's next event time, the earlier of its predictions (none for the merged).
-fn event_times<'a>(
-    predictions: &'a [Prediction],
-    alive: &'a [bool],
-) -> impl ExactSizeIterator<Item = f64> + Clone + 'a {
-    predictions.iter().zip(alive).map(|(p, &alive)| {
-        if alive {
-            p.collision_time.min(p.crossing_time)
-        } else {
-            f64::INFINITY
-        }
-    })
 }
 
 /// Drops the elements of merged particles, keeping the order of the others (their room is

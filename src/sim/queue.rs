@@ -56,11 +56,24 @@ impl Default for EventQueue {
 impl EventQueue {
     /// A queue holding particles `0..times.len()` with the given event times; the bucket width
     /// is set from their spread.
-    pub fn new(times: impl ExactSizeIterator<Item = f64> + Clone) -> Self {
-        let n = times.len();
-        // Read in passes over the iterator, not gathered: at set-up and on a re-sort the queue
-        // is built when memory is at its peak.
-        let finite = || times.clone().filter(|t| t.is_finite());
+    pub fn new(times: impl ExactSizeIterator<Item = f64>) -> Self {
+        // Each time is asked for once: the engine computes part of them afresh.
+        Self::from_entries(
+            times
+                .map(|time| Entry {
+                    time,
+                    place: NEVER,
+                    next: NIL,
+                    prev: NIL,
+                })
+                .collect(),
+        )
+    }
+
+    /// A queue over `entries` filed afresh by their times (their places and links ignored).
+    fn from_entries(entries: Vec<Entry>) -> Self {
+        let n = entries.len();
+        let finite = || entries.iter().map(|e| e.time).filter(|t| t.is_finite());
         let first = finite().fold(f64::INFINITY, f64::min);
         let (count, ahead) = finite().fold((0usize, 0.0), |(c, s), t| (c + 1, s + (t - first)));
         let mean_ahead = ahead / count.max(1) as f64;
@@ -75,15 +88,7 @@ impl EventQueue {
         };
         let buckets = (n * BUCKETS_PER_PARTICLE).max(1).next_power_of_two();
         let mut queue = Self {
-            entries: vec![
-                Entry {
-                    time: f64::INFINITY,
-                    place: NEVER,
-                    next: NIL,
-                    prev: NIL,
-                };
-                n
-            ],
+            entries,
             bucket_head: vec![NIL; buckets],
             overflow_head: NIL,
             heap: Vec::new(),
@@ -96,8 +101,7 @@ impl EventQueue {
             in_buckets: 0,
             in_overflow: 0,
         };
-        for (i, t) in times.enumerate() {
-            queue.entries[i].time = t;
+        for i in 0..n {
             queue.file(i);
         }
         queue.fill_heap();
@@ -106,7 +110,7 @@ impl EventQueue {
 
     /// Becomes [`EventQueue::new`] of `times`, the old queue freed first, so that memory never
     /// holds both.
-    pub fn rebuild(&mut self, times: impl ExactSizeIterator<Item = f64> + Clone) {
+    pub fn rebuild(&mut self, times: impl ExactSizeIterator<Item = f64>) {
         *self = Self::default();
         *self = Self::new(times);
     }
@@ -160,8 +164,8 @@ impl EventQueue {
         // present spread; afterwards at most half lie beyond the turn (which spans at least
         // twice their mean distance ahead), so the rebuild waits for the scale to grow again.
         if 4 * self.in_overflow > 3 * (self.heap.len() + self.in_buckets + self.in_overflow) {
-            let times: Vec<f64> = self.entries.iter().map(|e| e.time).collect();
-            self.rebuild(times.into_iter());
+            let entries = std::mem::take(&mut self.entries);
+            *self = Self::from_entries(entries);
         }
     }
 
