@@ -752,9 +752,11 @@ impl<const D: usize> Simulation<D> {
             live = still;
         }
         evaluate(self, &candidates[..count]);
-        let partner_count = self.predictions[partner as usize].count;
-        let p = &mut self.predictions[i];
+        let p = &self.predictions[i];
+        // Most crossings find nobody new: the old partner's count, a cache miss, stays unread.
         if partner != p.partner || best != p.collision_time {
+            let partner_count = self.predictions[partner as usize].count;
+            let p = &mut self.predictions[i];
             p.collision_time = best;
             p.partner = partner;
             p.partner_count = partner_count;
