@@ -497,6 +497,11 @@ impl<const D: usize> Simulation<D> {
     /// close together in memory; particles drift out of that order as they move. Predictions
     /// stay valid: partners are renumbered with them.
     fn reorder(&mut self) {
+        // The rebuilt queue recomputes the crossing times: they must come out as filed.
+        debug_assert!(
+            (0..self.bodies.len()).all(|i| self.queue.time_of(i) == self.event_time(i)),
+            "a particle's event time differs from the one it was filed with"
+        );
         // Each particle's new index: cell order for the live, then the merged ones, which the
         // arrays lose at the end.
         let mut new_index = vec![NONE; self.bodies.len()];
@@ -1070,17 +1075,20 @@ impl<const D: usize> Simulation<D> {
         self.rebuild_queue();
     }
 
-    /// Files every particle afresh with its next event time, the earlier of its predictions
-    /// (none for the merged).
+    /// Particle `i`'s next event time, the earlier of its predictions (none for the merged):
+    /// the time it was filed with, since its body has not changed since.
+    fn event_time(&self, i: usize) -> f64 {
+        if self.alive[i] {
+            self.predictions[i].collision_time.min(self.crossing(i).0)
+        } else {
+            f64::INFINITY
+        }
+    }
+
+    /// Files every particle afresh with its next event time.
     fn rebuild_queue(&mut self) {
         let mut queue = std::mem::take(&mut self.queue);
-        queue.rebuild((0..self.bodies.len()).map(|i| {
-            if self.alive[i] {
-                self.predictions[i].collision_time.min(self.crossing(i).0)
-            } else {
-                f64::INFINITY
-            }
-        }));
+        queue.rebuild((0..self.bodies.len()).map(|i| self.event_time(i)));
         self.queue = queue;
     }
 
