@@ -7,7 +7,8 @@
 # Each round runs every binary once (`BINARY bench --only SYSTEM`, pinned to core $CORE, 1 by
 # default), starting one further along each round, 2 s apart. $COLLISIONS_PER_PARTICLE, if set,
 # is passed on. Prints per binary the median and best collisions/s, the median of its value over
-# the round's mean, and in how many rounds it was the fastest.
+# the round's mean, and in how many rounds it was the fastest. SYSTEM must name one system (the
+# text `clump bench --only` matches), the binaries' paths must differ and hold no spaces.
 set -euo pipefail
 if [ $# -lt 3 ]; then
     sed -n '2,10p' "$0" >&2
@@ -16,15 +17,23 @@ fi
 rounds=$1 system=$2
 shift 2
 binaries=("$@")
+if [ "$(printf '%s\n' "${binaries[@]}" | sort | uniq -d)" ]; then
+    echo "compare.sh: a binary is named twice" >&2
+    exit 2
+fi
 results=$(mktemp)
 trap 'rm -f "$results"' EXIT
 for ((round = 0; round < rounds; round++)); do
     for ((k = 0; k < ${#binaries[@]}; k++)); do
         binary=${binaries[$(((k + round) % ${#binaries[@]}))]}
-        value=$(taskset -c "${CORE:-1}" "$binary" bench --only "$system" \
+        rows=$(taskset -c "${CORE:-1}" "$binary" bench --only "$system" \
             ${COLLISIONS_PER_PARTICLE:+--collisions-per-particle "$COLLISIONS_PER_PARTICLE"} |
-            awk 'NR == 2 { print $3 }')
-        echo "$round $binary $value" >>"$results"
+            awk 'NR > 1 { print $3 }')
+        if [ "$(printf '%s\n' "$rows" | grep -c .)" != 1 ]; then
+            echo "compare.sh: '$system' does not name exactly one system of $binary bench" >&2
+            exit 1
+        fi
+        echo "$round $binary $rows" >>"$results"
         sleep 2
     done
 done

@@ -320,6 +320,10 @@ impl<const D: usize> Simulation<D> {
         if !self.queue.is_consistent(n) {
             return Err("the event queue is inconsistent".into());
         }
+        // The step tells an event's kind by its time, so the times must be the predictions'.
+        if (0..n).any(|i| self.queue.time_of(i) != self.event_time(i)) {
+            return Err("the event queue does not match the predictions".into());
+        }
         Ok(())
     }
 
@@ -563,8 +567,8 @@ impl<const D: usize> Simulation<D> {
             self.queue.prefetch_entry(n);
         }
         let p = self.predictions[i];
-        // The event is a collision at its predicted time, else a crossing (a crossing at the
-        // very instant of the collision comes after it).
+        // The event is a collision at its predicted time, else a crossing (a crossing due at
+        // the very instant of the collision is timed again after it).
         if t < p.collision_time {
             self.cross(i);
             return Ok(());
@@ -712,7 +716,8 @@ impl<const D: usize> Simulation<D> {
                     may_touch_before(&dr, &dv, 0.5 * (bi.diameter + bk.diameter), horizon) as usize;
             }
             for &k in &close[..n_close] {
-                // The partner's collision count is read once the scan ends: ask for it now.
+                // The partner's collision count is read once the scan ends, if it found someone
+                // new: ask for it now.
                 prefetch(&sim.predictions[k as usize].count);
                 let t = sim.pair_time(i, k as usize, best);
                 if t < best {
