@@ -1081,7 +1081,7 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Particle `i`'s next event time, the earlier of its predictions (none for the merged):
-    /// the time it was filed with, since its body has not changed since.
+    /// the time it is filed with, since a body changes only at its own events, which file it.
     fn event_time(&self, i: usize) -> f64 {
         if self.alive[i] {
             self.predictions[i].collision_time.min(self.crossing(i).0)
