@@ -194,10 +194,10 @@ impl<const D: usize> Grid<D> {
         if first == i as u32 {
             first = after;
         } else {
-            let mut before = first as usize;
-            while self.next[before] != i as u32 {
-                before = self.next[before] as usize;
-            }
+            let before = self
+                .members(cell)
+                .find(|&k| self.next[k] == i as u32)
+                .expect("a particle is a member of its cell");
             self.next[before] = after;
         }
         self.head[cell] = head_word(first, count - 1);
