@@ -578,6 +578,7 @@ impl<const D: usize> Simulation<D> {
         // of the partner's prediction.
         self.prefetch_body(j);
         prefetch(&self.grid.coord[j]);
+        self.queue.prefetch_entry(j);
         if self.alive[j] && self.predictions[j].count == p.partner_count {
             self.collide(i, j)
         } else {
@@ -811,6 +812,25 @@ impl<const D: usize> Simulation<D> {
 
     /// Predicts `i`'s next event from scratch and files it.
     fn predict(&mut self, i: usize) {
+        self.rescan(i);
+        self.file(i);
+    }
+
+    /// Predicts both particles of a collision afresh. `i`'s event is filed only after `j`'s
+    /// scan, and its calendar bucket asked for before it: that bucket's head is a cache miss
+    /// once N is large, which then overlaps the scan instead of stalling the filing.
+    fn predict_pair(&mut self, i: usize, j: usize) {
+        self.rescan(i);
+        let crossing = self.crossing(i);
+        self.queue
+            .prefetch_bucket(crossing.0.min(self.predictions[i].collision_time));
+        self.rescan(j);
+        self.file_with(i, crossing);
+        self.file(j);
+    }
+
+    /// `i`'s next collision from scratch, not filed.
+    fn rescan(&mut self, i: usize) {
         if self.grid.is_single_cell() {
             // No crossing puts it back into the box: it is put back at every prediction, and
             // strays less than a quarter box outside until the next.
@@ -823,11 +843,14 @@ impl<const D: usize> Simulation<D> {
         p.partner = i as u32;
         let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
         self.scan_cells(i, &cells[..len]);
-        self.file(i);
     }
 
     fn file(&mut self, i: usize) {
-        let (t, code) = self.crossing(i);
+        self.file_with(i, self.crossing(i));
+    }
+
+    /// Files `i`'s event with its next crossing, `self.crossing(i)`, computed already.
+    fn file_with(&mut self, i: usize, (t, code): (f64, u8)) {
         let p = &mut self.predictions[i];
         p.crossing = code;
         self.queue.update(i, p.collision_time.min(t));
@@ -855,9 +878,14 @@ impl<const D: usize> Simulation<D> {
         };
         self.grid.remove(i);
         self.grid.insert(i, coord);
+        // Most crossings find nobody new: the bucket of the earlier of the old collision and
+        // the next crossing is asked for before the scan, so that its miss overlaps it.
+        let crossing = self.crossing(i);
+        self.queue
+            .prefetch_bucket(crossing.0.min(self.predictions[i].collision_time));
         let (cells, len) = self.grid.new_layer(&coord, axis, forward);
         self.scan_cells(i, &cells[..len]);
-        self.file(i);
+        self.file_with(i, crossing);
     }
 
     fn collide(&mut self, i: usize, j: usize) -> Result<(), SimError> {
@@ -893,8 +921,7 @@ impl<const D: usize> Simulation<D> {
                     p.last_collision = self.time;
                     p.count += 1;
                 }
-                self.predict(i);
-                self.predict(j);
+                self.predict_pair(i, j);
                 Ok(())
             }
         }

@@ -146,6 +146,13 @@ impl EventQueue {
         super::prefetch(&entry.prev);
     }
 
+    /// Asks for the head of the calendar bucket that an event at `time` would go to (a
+    /// meaningless one, harmless, if it goes to the heap or the overflow).
+    #[inline(always)]
+    pub fn prefetch_bucket(&self, time: f64) {
+        super::prefetch(&self.bucket_head[self.bucket_of(self.index_of(time))]);
+    }
+
     pub fn time_of(&self, particle: usize) -> f64 {
         self.entries[particle].time
     }
