@@ -232,6 +232,22 @@ impl<const D: usize> Grid<D> {
         set
     }
 
+    /// Asks for the heads of a neighbourhood (of [`Self::neighbourhood`]): those of its corner
+    /// cells, whose cache lines hold all its heads (a block spans at least two cells along
+    /// each axis).
+    #[inline(always)]
+    pub fn prefetch_heads(&self, (cells, len): &CellSet) {
+        let corners: &[usize] = match len {
+            27 => &[0, 2, 6, 8, 18, 20, 24, 26],
+            9 => &[0, 2, 6, 8],
+            3 => &[0, 2],
+            _ => &[0],
+        };
+        for &k in corners {
+            super::prefetch(&self.head[cells[k] as usize]);
+        }
+    }
+
     /// The 3^(D−1) cells that become neighbours when a particle enters the cell `coord` by moving
     /// along `axis` (forward if `forward`): the far layer of its new neighbourhood.
     pub fn new_layer(&self, coord: &[u32; D], axis: usize, forward: bool) -> CellSet {

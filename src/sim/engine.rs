@@ -676,13 +676,17 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// The earliest collision of `i` with anyone in `cells`, if earlier than its current one.
+    /// Returns whether it found one: the prediction must then remember the partner's collision
+    /// count, a cache miss, which the caller reads ([`Self::remember_partner_count`]) after
+    /// other work, so that the miss overlaps it.
     ///
     /// The neighbours' bodies are mostly cache misses, so the scan first collects the candidates
     /// and asks for all their cache lines at once, then computes: the misses overlap instead of
     /// queueing one behind the other. The computing is in two passes: a branch-free filter over
     /// all candidates (whether a pair approaches and can touch is a coin toss that a branch
     /// would mispredict half the time), then exact times for the few it lets through.
-    fn scan_cells(&mut self, i: usize, cells: &[u32]) {
+    #[must_use]
+    fn scan_cells(&mut self, i: usize, cells: &[u32]) -> bool {
         const CHUNK: usize = 64;
         let (mut best, mut partner) = {
             let p = &self.predictions[i];
@@ -717,8 +721,8 @@ impl<const D: usize> Simulation<D> {
                     may_touch_before(&dr, &dv, 0.5 * (bi.diameter + bk.diameter), horizon) as usize;
             }
             for &k in &close[..n_close] {
-                // The partner's collision count is read once the scan ends, if it found someone
-                // new: ask for it now.
+                // The partner's collision count is read after the scan if it found someone new:
+                // ask for it now.
                 prefetch(&sim.predictions[k as usize].count);
                 let t = sim.pair_time(i, k as usize, best);
                 if t < best {
@@ -763,15 +767,18 @@ impl<const D: usize> Simulation<D> {
             live = still;
         }
         evaluate(self, &candidates[..count]);
-        let p = &self.predictions[i];
+        let p = &mut self.predictions[i];
         // Most crossings find nobody new: the old partner's count, a cache miss, stays unread.
-        if partner != p.partner || best != p.collision_time {
-            let partner_count = self.predictions[partner as usize].count;
-            let p = &mut self.predictions[i];
-            p.collision_time = best;
-            p.partner = partner;
-            p.partner_count = partner_count;
-        }
+        let found = partner != p.partner || best != p.collision_time;
+        p.collision_time = best;
+        p.partner = partner;
+        found
+    }
+
+    /// Completes a prediction that [`Self::scan_cells`] changed.
+    fn remember_partner_count(&mut self, i: usize) {
+        let partner = self.predictions[i].partner as usize;
+        self.predictions[i].partner_count = self.predictions[partner].count;
     }
 
     /// When `i` next leaves its cell, and through which wall. Without branches: the signs of
@@ -812,25 +819,44 @@ impl<const D: usize> Simulation<D> {
 
     /// Predicts `i`'s next event from scratch and files it.
     fn predict(&mut self, i: usize) {
-        self.rescan(i);
+        let found = self.rescan(i);
         self.file(i);
+        if found {
+            self.remember_partner_count(i);
+        }
     }
 
-    /// Predicts both particles of a collision afresh. `i`'s event is filed only after `j`'s
-    /// scan, and its calendar bucket asked for before it: that bucket's head is a cache miss
-    /// once N is large, which then overlaps the scan instead of stalling the filing.
+    /// Predicts both particles of a collision afresh, so that the cache misses of the second
+    /// half overlap the first: `j`'s cell heads are asked for before `i`'s scan; `i`'s event is
+    /// filed only after `j`'s scan, its calendar bucket's head (a miss once N is large) asked
+    /// for before it; the partners' collision counts are read last.
     fn predict_pair(&mut self, i: usize, j: usize) {
-        self.rescan(i);
+        let cells_j = self.grid.neighbourhood(&self.grid.coord[j]);
+        self.grid.prefetch_heads(&cells_j);
+        let found_i = self.rescan(i);
         let crossing = self.crossing(i);
         self.queue
             .prefetch_bucket(crossing.0.min(self.predictions[i].collision_time));
-        self.rescan(j);
+        let found_j = self.rescan_in(j, cells_j);
         self.file_with(i, crossing);
         self.file(j);
+        for (k, found) in [(i, found_i), (j, found_j)] {
+            if found {
+                self.remember_partner_count(k);
+            }
+        }
     }
 
-    /// `i`'s next collision from scratch, not filed.
-    fn rescan(&mut self, i: usize) {
+    /// `i`'s next collision from scratch, not filed: whether it found one, as
+    /// [`Self::scan_cells`].
+    #[must_use]
+    fn rescan(&mut self, i: usize) -> bool {
+        self.rescan_in(i, self.grid.neighbourhood(&self.grid.coord[i]))
+    }
+
+    /// [`Self::rescan`] with `i`'s neighbourhood given.
+    #[must_use]
+    fn rescan_in(&mut self, i: usize, (cells, len): cells::CellSet) -> bool {
         if self.grid.is_single_cell() {
             // No crossing puts it back into the box: it is put back at every prediction, and
             // strays less than a quarter box outside until the next.
@@ -841,8 +867,7 @@ impl<const D: usize> Simulation<D> {
         let p = &mut self.predictions[i];
         p.collision_time = f64::INFINITY;
         p.partner = i as u32;
-        let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
-        self.scan_cells(i, &cells[..len]);
+        self.scan_cells(i, &cells[..len])
     }
 
     fn file(&mut self, i: usize) {
@@ -884,8 +909,11 @@ impl<const D: usize> Simulation<D> {
         self.queue
             .prefetch_bucket(crossing.0.min(self.predictions[i].collision_time));
         let (cells, len) = self.grid.new_layer(&coord, axis, forward);
-        self.scan_cells(i, &cells[..len]);
+        let found = self.scan_cells(i, &cells[..len]);
         self.file_with(i, crossing);
+        if found {
+            self.remember_partner_count(i);
+        }
     }
 
     fn collide(&mut self, i: usize, j: usize) -> Result<(), SimError> {
@@ -1101,7 +1129,9 @@ impl<const D: usize> Simulation<D> {
                 continue;
             }
             let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
-            self.scan_cells(i, &cells[..len]);
+            if self.scan_cells(i, &cells[..len]) {
+                self.remember_partner_count(i);
+            }
             self.predictions[i].crossing = self.crossing(i).1;
         }
         self.rebuild_queue();
