@@ -564,6 +564,7 @@ impl<const D: usize> Simulation<D> {
             self.prefetch_body(n);
             prefetch(&self.predictions[n]);
             prefetch(&self.grid.coord[n]);
+            prefetch(&self.grid.next[n]);
             self.queue.prefetch_entry(n);
         }
         let p = self.predictions[i];
@@ -838,8 +839,11 @@ impl<const D: usize> Simulation<D> {
         self.queue
             .prefetch_bucket(crossing.0.min(self.predictions[i].collision_time));
         let found_j = self.rescan_in(j, cells_j);
+        let crossing_j = self.crossing(j);
+        self.queue
+            .prefetch_bucket(crossing_j.0.min(self.predictions[j].collision_time));
         self.file_with(i, crossing);
-        self.file(j);
+        self.file_with(j, crossing_j);
         for (k, found) in [(i, found_i), (j, found_j)] {
             if found {
                 self.remember_partner_count(k);
