@@ -232,9 +232,15 @@ impl<const D: usize> Grid<D> {
         set
     }
 
-    /// Asks for the heads of a neighbourhood (of [`Self::neighbourhood`]): those of its corner
-    /// cells, whose cache lines hold all its heads (a block spans at least two cells along
-    /// each axis).
+    /// Asks for the head of the cell at `coord`.
+    #[inline(always)]
+    pub fn prefetch_head(&self, coord: &[u32; D]) {
+        super::prefetch(&self.head[self.index(coord)]);
+    }
+
+    /// Asks for the heads of a neighbourhood or a new layer (of [`Self::neighbourhood`] or
+    /// [`Self::new_layer`]): those of its corner cells, whose cache lines hold all its heads (a
+    /// block spans at least two cells along each axis).
     #[inline(always)]
     pub fn prefetch_heads(&self, (cells, len): &CellSet) {
         let corners: &[usize] = match len {

@@ -570,23 +570,57 @@ impl<const D: usize> Simulation<D> {
         let p = self.predictions[i];
         // The event is a collision at its predicted time, else a crossing (a crossing due at
         // the very instant of the collision is timed again after it).
-        if t < p.collision_time {
+        let done = if t < p.collision_time {
             self.cross(i);
-            return Ok(());
-        }
-        let j = p.partner as usize;
-        // Asked for before the staleness check, so that these misses overlap the check's read
-        // of the partner's prediction.
-        self.prefetch_body(j);
-        prefetch(&self.grid.coord[j]);
-        self.queue.prefetch_entry(j);
-        if self.alive[j] && self.predictions[j].count == p.partner_count {
-            self.collide(i, j)
-        } else {
-            self.counters.stale_events += 1;
-            self.predict(i);
             Ok(())
+        } else {
+            let j = p.partner as usize;
+            // Asked for before the staleness check, so that these misses overlap the check's
+            // read of the partner's prediction.
+            self.prefetch_body(j);
+            prefetch(&self.grid.coord[j]);
+            self.queue.prefetch_entry(j);
+            if self.alive[j] && self.predictions[j].count == p.partner_count {
+                self.collide(i, j)
+            } else {
+                self.counters.stale_events += 1;
+                self.predict(i);
+                Ok(())
+            }
+        };
+        self.prefetch_next_heads();
+        done
+    }
+
+    /// Asks for the cell heads that the next event reads first, the start of its chain of
+    /// misses (heads, then the members' bodies). The runner-up asked for at this event's start
+    /// is most often that event, so its prediction and cell are in cache by now.
+    #[inline(always)]
+    fn prefetch_next_heads(&self) {
+        let (t, n) = self.queue.peek();
+        if t == f64::INFINITY || self.grid.is_single_cell() {
+            return;
         }
+        let coord = &self.grid.coord[n];
+        if t < self.predictions[n].collision_time {
+            let (axis, forward, destination) = self.crossing_destination(n);
+            self.grid.prefetch_head(coord);
+            self.grid.prefetch_head(&destination);
+            self.grid
+                .prefetch_heads(&self.grid.new_layer(&destination, axis, forward));
+        } else {
+            self.grid.prefetch_heads(&self.grid.neighbourhood(coord));
+        }
+    }
+
+    /// The axis and direction of `i`'s next crossing, and the cell it enters.
+    #[inline(always)]
+    fn crossing_destination(&self, i: usize) -> (usize, bool, [u32; D]) {
+        let code = self.predictions[i].crossing;
+        let (axis, forward) = ((code / 2) as usize, code % 2 == 1);
+        let mut coord = self.grid.coord[i];
+        coord[axis] = self.grid.step(coord[axis], forward);
+        (axis, forward, coord)
     }
 
     /// Asks for the cache lines of body `k`. A body whose size divides a line lies within one
@@ -892,12 +926,8 @@ impl<const D: usize> Simulation<D> {
             self.predict(i);
             return;
         }
-        let code = self.predictions[i].crossing;
-        let (axis, forward) = ((code / 2) as usize, code % 2 == 1);
-        let old = self.grid.coord[i];
-        let (lower, upper) = self.grid.walls(old[axis]);
-        let mut coord = old;
-        coord[axis] = self.grid.step(old[axis], forward);
+        let (axis, forward, coord) = self.crossing_destination(i);
+        let (lower, upper) = self.grid.walls(self.grid.coord[i][axis]);
         // Put the particle exactly on the wall it crosses, on the far side's coordinates.
         self.bodies[i].pos[axis] = match (forward, coord[axis]) {
             (true, 0) => 0.0,
