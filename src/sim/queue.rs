@@ -289,6 +289,26 @@ impl EventQueue {
                 self.heap_push(k as usize, self.entries[k as usize].time);
                 k = next;
             }
+            self.prefetch_next_buckets();
+        }
+    }
+
+    /// Asks for the entries that the next turns walk first: a bucket's list is a chain of
+    /// cache misses. The next bucket's first entry was asked for at the turn before (or was
+    /// filed since, and is in cache), so its second can be found now; of the bucket after, the
+    /// first.
+    #[inline(always)]
+    fn prefetch_next_buckets(&self) {
+        let next = self.bucket_head[self.bucket_of(self.current + 1)];
+        if next != NIL {
+            let second = self.entries[next as usize].next;
+            if second != NIL {
+                self.prefetch_entry(second as usize);
+            }
+        }
+        let after = self.bucket_head[self.bucket_of(self.current + 2)];
+        if after != NIL {
+            self.prefetch_entry(after as usize);
         }
     }
 
