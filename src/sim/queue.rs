@@ -131,7 +131,7 @@ impl EventQueue {
             Some([a, b]) => Some(if a.0 <= b.0 { a.1 } else { b.1 } as usize),
             Some([a]) => Some(a.1 as usize),
             _ => {
-                let head = self.bucket_head[self.bucket_of(self.current + 1)];
+                let head = self.bucket_head[self.bucket_of(self.current.wrapping_add(1))];
                 (head != NIL).then_some(head as usize)
             }
         }
@@ -299,14 +299,16 @@ impl EventQueue {
     /// first.
     #[inline(always)]
     fn prefetch_next_buckets(&self) {
-        let next = self.bucket_head[self.bucket_of(self.current + 1)];
+        // Wrapping: `current` may be saturated (see `spill_overflow`), and a bucket is a
+        // remainder anyway.
+        let next = self.bucket_head[self.bucket_of(self.current.wrapping_add(1))];
         if next != NIL {
             let second = self.entries[next as usize].next;
             if second != NIL {
                 self.prefetch_entry(second as usize);
             }
         }
-        let after = self.bucket_head[self.bucket_of(self.current + 2)];
+        let after = self.bucket_head[self.bucket_of(self.current.wrapping_add(2))];
         if after != NIL {
             self.prefetch_entry(after as usize);
         }
