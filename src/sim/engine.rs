@@ -869,13 +869,9 @@ impl<const D: usize> Simulation<D> {
         let cells_j = self.grid.neighbourhood(&self.grid.coord[j]);
         self.grid.prefetch_heads(&cells_j);
         let found_i = self.rescan(i);
-        let crossing = self.crossing(i);
-        self.queue
-            .prefetch_bucket(crossing.0.min(self.predictions[i].collision_time));
+        let crossing = self.crossing_and_prefetch_bucket(i);
         let found_j = self.rescan_in(j, cells_j);
-        let crossing_j = self.crossing(j);
-        self.queue
-            .prefetch_bucket(crossing_j.0.min(self.predictions[j].collision_time));
+        let crossing_j = self.crossing_and_prefetch_bucket(j);
         self.file_with(i, crossing);
         self.file_with(j, crossing_j);
         for (k, found) in [(i, found_i), (j, found_j)] {
@@ -912,6 +908,16 @@ impl<const D: usize> Simulation<D> {
         self.file_with(i, self.crossing(i));
     }
 
+    /// [`Self::crossing`], with the calendar bucket that `i`'s event would go to now asked
+    /// for: a cache miss once N is large, which then overlaps the work before the filing.
+    #[inline(always)]
+    fn crossing_and_prefetch_bucket(&self, i: usize) -> (f64, u8) {
+        let crossing = self.crossing(i);
+        self.queue
+            .prefetch_bucket(crossing.0.min(self.predictions[i].collision_time));
+        crossing
+    }
+
     /// Files `i`'s event with its next crossing, `self.crossing(i)`, computed already.
     fn file_with(&mut self, i: usize, (t, code): (f64, u8)) {
         let p = &mut self.predictions[i];
@@ -937,11 +943,8 @@ impl<const D: usize> Simulation<D> {
         };
         self.grid.remove(i);
         self.grid.insert(i, coord);
-        // Most crossings find nobody new: the bucket of the earlier of the old collision and
-        // the next crossing is asked for before the scan, so that its miss overlaps it.
-        let crossing = self.crossing(i);
-        self.queue
-            .prefetch_bucket(crossing.0.min(self.predictions[i].collision_time));
+        // Most crossings find nobody new: the bucket is asked for before the scan.
+        let crossing = self.crossing_and_prefetch_bucket(i);
         let (cells, len) = self.grid.new_layer(&coord, axis, forward);
         let found = self.scan_cells(i, &cells[..len]);
         self.file_with(i, crossing);
