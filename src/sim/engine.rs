@@ -321,7 +321,7 @@ impl<const D: usize> Simulation<D> {
             return Err("the event queue is inconsistent".into());
         }
         // The step tells an event's kind by its time, so the times must be the predictions'.
-        if (0..n).any(|i| self.queue.time_of(i) != self.event_time(i)) {
+        if !self.queue_matches_predictions() {
             return Err("the event queue does not match the predictions".into());
         }
         Ok(())
@@ -503,7 +503,7 @@ impl<const D: usize> Simulation<D> {
     fn reorder(&mut self) {
         // The rebuilt queue recomputes the crossing times: they must come out as filed.
         debug_assert!(
-            (0..self.bodies.len()).all(|i| self.queue.time_of(i) == self.event_time(i)),
+            self.queue_matches_predictions(),
             "a particle's event time differs from the one it was filed with"
         );
         // Each particle's new index: cell order for the live, then the merged ones, which the
@@ -1182,6 +1182,11 @@ impl<const D: usize> Simulation<D> {
         } else {
             f64::INFINITY
         }
+    }
+
+    /// Whether every particle is filed with [`Self::event_time`].
+    fn queue_matches_predictions(&self) -> bool {
+        (0..self.bodies.len()).all(|i| self.queue.time_of(i) == self.event_time(i))
     }
 
     /// Files every particle afresh with its next event time.
