@@ -131,7 +131,7 @@ impl EventQueue {
             Some([a, b]) => Some(if a.0 <= b.0 { a.1 } else { b.1 } as usize),
             Some([a]) => Some(a.1 as usize),
             _ => {
-                let head = self.bucket_head[self.bucket_of(self.current.wrapping_add(1))];
+                let head = self.bucket_head[self.bucket_ahead(1)];
                 (head != NIL).then_some(head as usize)
             }
         }
@@ -185,6 +185,13 @@ impl EventQueue {
     #[inline(always)]
     fn bucket_of(&self, index: u64) -> usize {
         (index as usize) & (self.bucket_head.len() - 1)
+    }
+
+    /// The bucket `turns` after the current one. Wrapping: `current` may be saturated (see
+    /// `spill_overflow`), and a bucket is a remainder anyway.
+    #[inline(always)]
+    fn bucket_ahead(&self, turns: u64) -> usize {
+        self.bucket_of(self.current.wrapping_add(turns))
     }
 
     /// Puts `i` where its time says (heap, bucket, overflow, or nowhere).
@@ -299,16 +306,14 @@ impl EventQueue {
     /// first.
     #[inline(always)]
     fn prefetch_next_buckets(&self) {
-        // Wrapping: `current` may be saturated (see `spill_overflow`), and a bucket is a
-        // remainder anyway.
-        let next = self.bucket_head[self.bucket_of(self.current.wrapping_add(1))];
+        let next = self.bucket_head[self.bucket_ahead(1)];
         if next != NIL {
             let second = self.entries[next as usize].next;
             if second != NIL {
                 self.prefetch_entry(second as usize);
             }
         }
-        let after = self.bucket_head[self.bucket_of(self.current.wrapping_add(2))];
+        let after = self.bucket_head[self.bucket_ahead(2)];
         if after != NIL {
             self.prefetch_entry(after as usize);
         }
