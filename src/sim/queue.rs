@@ -187,11 +187,11 @@ impl EventQueue {
         (index as usize) & (self.bucket_head.len() - 1)
     }
 
-    /// The bucket `turns` after the current one. Wrapping: `current` may be saturated (see
+    /// The bucket `steps` after the current one. Wrapping: `current` may be saturated (see
     /// `spill_overflow`), and a bucket is a remainder anyway.
     #[inline(always)]
-    fn bucket_ahead(&self, turns: u64) -> usize {
-        self.bucket_of(self.current.wrapping_add(turns))
+    fn bucket_ahead(&self, steps: u64) -> usize {
+        self.bucket_of(self.current.wrapping_add(steps))
     }
 
     /// Puts `i` where its time says (heap, bucket, overflow, or nowhere).
@@ -300,10 +300,10 @@ impl EventQueue {
         }
     }
 
-    /// Asks for the entries that the next turns walk first: a bucket's list is a chain of
-    /// cache misses. The next bucket's first entry was asked for at the turn before (or was
-    /// filed since, and is in cache), so its second can be found now; of the bucket after, the
-    /// first.
+    /// Asks for the entries that the walks of the next two buckets read first: a bucket's list
+    /// is a chain of cache misses. The next bucket's first entry was asked for one bucket
+    /// before (or was filed since, and is in cache), so its second can be found now; of the
+    /// bucket after, the first.
     #[inline(always)]
     fn prefetch_next_buckets(&self) {
         let next = self.bucket_head[self.bucket_ahead(1)];
