@@ -33,6 +33,18 @@ pub fn followers(count: u32) -> u32 {
     }
 }
 
+/// Positions in a set of `len` cells (of `Grid::neighbourhood` or `Grid::new_layer`: 3, 9 or
+/// 27 in the order of `Grid::collect_block`, or one) of its corner cells.
+#[inline(always)]
+fn corners(len: usize) -> &'static [usize] {
+    match len {
+        27 => &[0, 2, 6, 8, 18, 20, 24, 26],
+        9 => &[0, 2, 6, 8],
+        3 => &[0, 2],
+        _ => &[0],
+    }
+}
+
 #[inline(always)]
 fn head_word(first: u32, count: u32) -> u32 {
     if count == 0 {
@@ -239,17 +251,16 @@ impl<const D: usize> Grid<D> {
     }
 
     /// Asks for the heads of a neighbourhood or a new layer (of [`Self::neighbourhood`] or
-    /// [`Self::new_layer`]): those of its corner cells, whose cache lines hold all its heads (a
-    /// block spans at least two cells along each axis).
+    /// [`Self::new_layer`]): those of its corner cells, whose cache lines hold all its heads,
+    /// since a block spans at least two of its three cells along each axis. Not quite
+    /// everywhere: where the side leaves a last block (in 1D a last line) of a single cell
+    /// along an axis, the neighbourhoods that wrap through it span three blocks there, and the
+    /// middle one's line is left to the scan. A hint, so only speed is at stake: in 3D at
+    /// φ = 0.3, N = 10⁵ (55 cells per side, odd, so a last block of one cell along y and z)
+    /// it is the neighbourhoods centred on the last row or layer, 2 in 55.
     #[inline(always)]
     pub fn prefetch_heads(&self, (cells, len): &CellSet) {
-        let corners: &[usize] = match len {
-            27 => &[0, 2, 6, 8, 18, 20, 24, 26],
-            9 => &[0, 2, 6, 8],
-            3 => &[0, 2],
-            _ => &[0],
-        };
-        for &k in corners {
+        for &k in corners(*len) {
             super::prefetch(&self.head[cells[k] as usize]);
         }
     }
@@ -373,6 +384,45 @@ mod tests {
         v.dedup();
         assert_eq!(v.len(), 27);
         assert!(v.contains(&(grid.index(&[9, 0, 3]) as u32)));
+    }
+
+    /// The corners that `prefetch_heads` asks for share a cache line (16 heads) with every cell
+    /// of any neighbourhood and new layer, in every dimension, also where the side is no
+    /// multiple of a block (but leaves no last block of a single cell: see `prefetch_heads`).
+    fn check_corners_cover_lines<const D: usize>(cells_per_side: u32) {
+        let grid = Grid::<D>::new(cells_per_side as f64, 1.0, 0);
+        let line = |cell: u32| cell as usize / 16;
+        let covered = |(cells, len): CellSet| {
+            let lines: Vec<usize> = corners(len).iter().map(|&k| line(cells[k])).collect();
+            cells[..len].iter().all(|&c| lines.contains(&line(c)))
+        };
+        for flat in 0..cells_per_side.pow(D as u32) {
+            let coord: [u32; D] =
+                std::array::from_fn(|k| flat / cells_per_side.pow(k as u32) % cells_per_side);
+            assert!(
+                covered(grid.neighbourhood(&coord)),
+                "neighbourhood of {coord:?}"
+            );
+            for axis in 0..D {
+                for forward in [false, true] {
+                    let layer = grid.new_layer(&coord, axis, forward);
+                    assert!(covered(layer), "layer of {coord:?} along {axis}, {forward}");
+                }
+            }
+        }
+    }
+
+    #[test]
+    fn corner_heads_cover_every_line_of_a_neighbourhood() {
+        for side in [50, 60, 70] {
+            check_corners_cover_lines::<1>(side);
+        }
+        for side in [10, 11, 12, 15] {
+            check_corners_cover_lines::<2>(side);
+        }
+        for side in [10, 12, 14] {
+            check_corners_cover_lines::<3>(side);
+        }
     }
 
     /// The blocked layout numbers every cell of a side that is no multiple of the block once,
