@@ -868,7 +868,9 @@ impl<const D: usize> Simulation<D> {
     fn predict_pair(&mut self, i: usize, j: usize) {
         let cells_j = self.grid.neighbourhood(&self.grid.coord[j]);
         self.grid.prefetch_heads(&cells_j);
+        self.queue.prefetch_bucket_of(j);
         let found_i = self.rescan(i);
+        self.queue.prefetch_bucket_list_of(j);
         let crossing = self.crossing_and_prefetch_bucket(i);
         let found_j = self.rescan_in(j, cells_j);
         let crossing_j = self.crossing_and_prefetch_bucket(j);

@@ -4,8 +4,15 @@
 //!
 //! Time is cut into buckets of equal width. Events of the current bucket (and any filed for an
 //! earlier one) sit in a small binary heap; later events within one turn of the calendar sit
-//! unsorted in per-bucket doubly linked lists; events beyond it in an overflow list, sorted into
-//! buckets as the calendar turns; events that never happen (infinite time) nowhere. Only the
+//! unsorted in per-bucket singly linked lists; events beyond it in an overflow array, sorted into
+//! buckets as the calendar turns; events that never happen (infinite time) nowhere.
+//!
+//! The lists are singly linked: filing an event at a bucket's head then writes nothing but the
+//! head and the event's own entry, where a back link would have to be written into the old
+//! head's entry, a cache miss at nearly every filing. Taking an event out of its bucket walks
+//! the list from the head instead, but that is rarer (a collision's partner, once per collision,
+//! against a filing at every event) and the lists are short (about two events per bucket near the
+//! front of the queue, fewer beyond). Only the
 //! monotonicity of `t ↦ floor(t / width)` matters for correctness: the width only sets speed.
 
 /// Marks in `place` for particles not in the heap (a heap particle's place is its heap slot).
@@ -20,15 +27,16 @@ const BUCKETS_PER_PARTICLE: usize = 1;
 /// about this many events per bucket there.
 const EVENTS_PER_BUCKET: f64 = 2.0;
 
-/// A particle's event and its place in the queue, together: filing and unfiling one touches
-/// one cache line for it instead of four.
+/// A particle's event and its place in the queue, together in 16 bytes (never across two
+/// cache lines): filing and unfiling one touches one line for it.
 #[derive(Clone, Copy, Debug, serde::Serialize, serde::Deserialize)]
 struct Entry {
     time: f64,
     /// Heap slot, or one of the marks above.
     place: u32,
+    /// The next event of its bucket's list ([`NIL`] after the last), or for an event in the
+    /// overflow its slot there.
     next: u32,
-    prev: u32,
 }
 
 #[derive(Clone, Debug, serde::Serialize, serde::Deserialize)]
@@ -36,7 +44,8 @@ pub struct EventQueue {
     entries: Vec<Entry>,
     /// First particle of each bucket's list.
     bucket_head: Vec<u32>,
-    overflow_head: u32,
+    /// Particles whose events lie beyond the calendar's turn, in no order.
+    overflow: Vec<u32>,
     /// (time, particle) of the current bucket's events, a binary min-heap.
     heap: Vec<(f64, u32)>,
     inverse_width: f64,
@@ -44,7 +53,6 @@ pub struct EventQueue {
     current: u64,
     /// Events in bucket lists (not counting the heap or the overflow).
     in_buckets: usize,
-    in_overflow: usize,
 }
 
 impl Default for EventQueue {
@@ -64,7 +72,6 @@ impl EventQueue {
                     time,
                     place: NEVER,
                     next: NIL,
-                    prev: NIL,
                 })
                 .collect(),
         )
@@ -90,7 +97,7 @@ impl EventQueue {
         let mut queue = Self {
             entries,
             bucket_head: vec![NIL; buckets],
-            overflow_head: NIL,
+            overflow: Vec::new(),
             heap: Vec::new(),
             inverse_width,
             current: if first.is_finite() {
@@ -99,7 +106,6 @@ impl EventQueue {
                 0
             },
             in_buckets: 0,
-            in_overflow: 0,
         };
         for i in 0..n {
             queue.file(i);
@@ -137,13 +143,10 @@ impl EventQueue {
         }
     }
 
-    /// Asks for `particle`'s entry, which its next update will touch (both ends: an entry
-    /// may straddle two cache lines).
+    /// Asks for `particle`'s entry, which its next update will touch.
     #[inline(always)]
     pub fn prefetch_entry(&self, particle: usize) {
-        let entry = &self.entries[particle];
-        super::prefetch(entry);
-        super::prefetch(&entry.prev);
+        super::prefetch(&self.entries[particle]);
     }
 
     /// Asks for the head of the calendar bucket that an event at `time` would go to (a
@@ -151,6 +154,34 @@ impl EventQueue {
     #[inline(always)]
     pub fn prefetch_bucket(&self, time: f64) {
         super::prefetch(&self.bucket_head[self.bucket_of(self.index_of(time))]);
+    }
+
+    /// Asks for what taking `particle` out of its bucket will read first, its bucket's head
+    /// (nothing if it is not in a bucket). Its entry should be in cache.
+    #[inline(always)]
+    pub fn prefetch_bucket_of(&self, particle: usize) {
+        if let Some(b) = self.bucket_holding(particle) {
+            super::prefetch(&self.bucket_head[b]);
+        }
+    }
+
+    /// Asks for what taking `particle` out of its bucket will read next, the entry of the list's
+    /// first event if that is not `particle`'s own. Its bucket's head should be in cache
+    /// ([`Self::prefetch_bucket_of`]).
+    #[inline(always)]
+    pub fn prefetch_bucket_list_of(&self, particle: usize) {
+        if let Some(b) = self.bucket_holding(particle) {
+            let head = self.bucket_head[b];
+            if head != particle as u32 {
+                self.prefetch_entry(head as usize);
+            }
+        }
+    }
+
+    #[inline(always)]
+    fn bucket_holding(&self, particle: usize) -> Option<usize> {
+        let entry = &self.entries[particle];
+        (entry.place == IN_BUCKET).then(|| self.bucket_of(self.index_of(entry.time)))
     }
 
     pub fn time_of(&self, particle: usize) -> f64 {
@@ -170,7 +201,8 @@ impl EventQueue {
         // a coarsening aggregate), and every turn would rescan them all. Refit the width to the
         // present spread; afterwards at most half lie beyond the turn (which spans at least
         // twice their mean distance ahead), so the rebuild waits for the scale to grow again.
-        if 4 * self.in_overflow > 3 * (self.heap.len() + self.in_buckets + self.in_overflow) {
+        let in_overflow = self.overflow.len();
+        if 4 * in_overflow > 3 * (self.heap.len() + self.in_buckets + in_overflow) {
             let entries = std::mem::take(&mut self.entries);
             *self = Self::from_entries(entries);
         }
@@ -207,26 +239,14 @@ impl EventQueue {
             self.heap_push(i, t);
         } else if index - self.current < self.bucket_head.len() as u64 {
             let b = self.bucket_of(index);
-            let head = self.bucket_head[b];
-            self.link(i, head);
+            self.entries[i].next = self.bucket_head[b];
             self.bucket_head[b] = i as u32;
             self.entries[i].place = IN_BUCKET;
             self.in_buckets += 1;
         } else {
-            let head = self.overflow_head;
-            self.link(i, head);
-            self.overflow_head = i as u32;
+            self.entries[i].next = self.overflow.len() as u32;
+            self.overflow.push(i as u32);
             self.entries[i].place = IN_OVERFLOW;
-            self.in_overflow += 1;
-        }
-    }
-
-    #[inline(always)]
-    fn link(&mut self, i: usize, head: u32) {
-        self.entries[i].next = head;
-        self.entries[i].prev = NIL;
-        if head != NIL {
-            self.entries[head as usize].prev = i as u32;
         }
     }
 
@@ -237,31 +257,45 @@ impl EventQueue {
             NEVER => {}
             IN_BUCKET => {
                 let b = self.bucket_of(self.index_of(self.entries[i].time));
-                self.unlink(i, Head::Bucket(b));
+                self.unlink(i, b);
                 self.in_buckets -= 1;
             }
-            IN_OVERFLOW => {
-                self.unlink(i, Head::Overflow);
-                self.in_overflow -= 1;
-            }
+            IN_OVERFLOW => self.take_from_overflow(self.entries[i].next as usize),
             slot => self.heap_remove(slot as usize),
         }
         self.entries[i].place = NEVER;
     }
 
+    /// Takes `i` out of bucket `b`'s list.
     #[inline(always)]
-    fn unlink(&mut self, i: usize, head: Head) {
-        let (prev, next) = (self.entries[i].prev, self.entries[i].next);
-        if next != NIL {
-            self.entries[next as usize].prev = prev;
+    fn unlink(&mut self, i: usize, b: usize) {
+        let after = self.entries[i].next;
+        let mut k = self.bucket_head[b];
+        if k == i as u32 {
+            self.bucket_head[b] = after;
+            return;
         }
-        if prev != NIL {
-            self.entries[prev as usize].next = next;
-        } else {
-            match head {
-                Head::Bucket(b) => self.bucket_head[b] = next,
-                Head::Overflow => self.overflow_head = next,
+        loop {
+            let next = self.entries[k as usize].next;
+            if next == i as u32 {
+                self.entries[k as usize].next = after;
+                return;
             }
+            k = next;
+        }
+    }
+
+    /// Takes the particle in overflow slot `slot` out, the last one moving into its place; it
+    /// keeps its mark.
+    #[inline(always)]
+    fn take_from_overflow(&mut self, slot: usize) {
+        let last = self
+            .overflow
+            .pop()
+            .expect("an overflow particle is in the overflow");
+        if slot < self.overflow.len() {
+            self.overflow[slot] = last;
+            self.entries[last as usize].next = slot as u32;
         }
     }
 
@@ -269,17 +303,16 @@ impl EventQueue {
     fn fill_heap(&mut self) {
         while self.heap.is_empty() {
             if self.in_buckets == 0 {
-                if self.in_overflow == 0 {
+                if self.overflow.is_empty() {
                     return;
                 }
                 // A gap longer than a turn: jump to the earliest overflow event.
-                let mut earliest = u64::MAX;
-                let mut k = self.overflow_head;
-                while k != NIL {
-                    earliest = earliest.min(self.index_of(self.entries[k as usize].time));
-                    k = self.entries[k as usize].next;
-                }
-                self.current = earliest;
+                self.current = self
+                    .overflow
+                    .iter()
+                    .map(|&k| self.index_of(self.entries[k as usize].time))
+                    .min()
+                    .expect("the overflow is not empty");
                 self.spill_overflow();
                 continue;
             }
@@ -321,19 +354,19 @@ impl EventQueue {
 
     /// Re-files the overflow events that now fall within one turn of the calendar.
     fn spill_overflow(&mut self) {
-        let mut k = self.overflow_head;
-        while k != NIL {
-            let next = self.entries[k as usize].next;
-            let i = k as usize;
+        let mut slot = 0;
+        while slot < self.overflow.len() {
+            let i = self.overflow[slot] as usize;
             // Without an addition to `current`, which may be saturated (u64::MAX) like the
             // indices of the farthest events.
             let index = self.index_of(self.entries[i].time);
             if index <= self.current || index - self.current < self.bucket_head.len() as u64 {
-                self.unlink(i, Head::Overflow);
-                self.in_overflow -= 1;
+                // The last particle moves into this slot, which is looked at again.
+                self.take_from_overflow(slot);
                 self.file(i);
+            } else {
+                slot += 1;
             }
-            k = next;
         }
     }
 
@@ -419,23 +452,20 @@ impl EventQueue {
             }
             seen[i] = true;
         }
-        let mut walk = |head: u32, mark: u32, fits: &dyn Fn(u64) -> bool| -> Option<usize> {
-            let (mut k, mut prev, mut count) = (head, NIL, 0);
+        let mut walk = |head: u32, fits: &dyn Fn(u64) -> bool| -> Option<usize> {
+            let (mut k, mut count) = (head, 0);
             while k != NIL {
                 let i = k as usize;
                 if i >= n
                     || seen[i]
-                    || self.entries[i].place != mark
-                    || self.entries[i].prev != prev
+                    || self.entries[i].place != IN_BUCKET
+                    || !self.entries[i].time.is_finite()
+                    || !fits(self.index_of(self.entries[i].time))
                 {
-                    return None;
-                }
-                if !self.entries[i].time.is_finite() || !fits(self.index_of(self.entries[i].time)) {
                     return None;
                 }
                 seen[i] = true;
                 count += 1;
-                prev = k;
                 k = self.entries[i].next;
             }
             Some(count)
@@ -446,34 +476,37 @@ impl EventQueue {
             let fits = |index: u64| {
                 index > self.current && index - self.current < turn && self.bucket_of(index) == b
             };
-            match walk(head, IN_BUCKET, &fits) {
+            match walk(head, &fits) {
                 Some(count) => in_buckets += count,
                 None => return false,
             }
         }
-        let beyond = |index: u64| index > self.current;
-        let Some(in_overflow) = walk(self.overflow_head, IN_OVERFLOW, &beyond) else {
-            return false;
-        };
+        for (slot, &k) in self.overflow.iter().enumerate() {
+            let i = k as usize;
+            if i >= n
+                || seen[i]
+                || self.entries[i].place != IN_OVERFLOW
+                || self.entries[i].next as usize != slot
+                || !self.entries[i].time.is_finite()
+                || self.index_of(self.entries[i].time) <= self.current
+            {
+                return false;
+            }
+            seen[i] = true;
+        }
         in_buckets == self.in_buckets
-            && in_overflow == self.in_overflow
             && (0..n).all(|i| {
                 seen[i] || (self.entries[i].place == NEVER && self.entries[i].time == f64::INFINITY)
             })
-            && (!self.heap.is_empty() || (self.in_buckets == 0 && self.in_overflow == 0))
+            && (!self.heap.is_empty() || (self.in_buckets == 0 && self.overflow.is_empty()))
     }
 
     pub fn bytes(&self) -> usize {
         self.entries.capacity() * std::mem::size_of::<Entry>()
             + self.bucket_head.capacity() * 4
+            + self.overflow.capacity() * 4
             + self.heap.capacity() * std::mem::size_of::<(f64, u32)>()
     }
-}
-
-#[derive(Clone, Copy)]
-enum Head {
-    Bucket(usize),
-    Overflow,
 }
 
 #[cfg(test)]
@@ -532,9 +565,9 @@ mod tests {
             times[p] = now + scale * rng.random::<f64>();
             queue.update(p, times[p]);
             assert!(
-                4 * queue.in_overflow <= 3 * n,
+                4 * queue.overflow.len() <= 3 * n,
                 "{} of {n} events overflow",
-                queue.in_overflow
+                queue.overflow.len()
             );
         }
         assert!(scale > 1e6);
