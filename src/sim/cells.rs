@@ -34,7 +34,7 @@ pub fn followers(count: u32) -> u32 {
 }
 
 /// Positions in a set of `len` cells (of `Grid::neighbourhood` or `Grid::new_layer`: 3, 9 or
-/// 27 in the order of `Grid::collect_block`, or one) of its corner cells.
+/// 27 in the order of `Grid::neighbourhood`, or one) of its corner cells.
 #[inline(always)]
 fn corners(len: usize) -> &'static [usize] {
     match len {
@@ -74,6 +74,12 @@ pub struct Grid<const D: usize> {
     pub next: Vec<u32>,
     #[serde(with = "super::serde_arrays::flat")]
     pub coord: Vec<[u32; D]>,
+    /// Per axis and coordinate (`axis * cells_per_side + c`): that axis's part of the index
+    /// (see [`Self::axis_part`]) of the coordinates one before, at and one after `c`, wrapping
+    /// round the box. Every crossing and prediction builds a cell set, and looked up the parts
+    /// cost a load from a table in the first-level cache where computed they cost a division,
+    /// a remainder and two wrap tests per coordinate.
+    around: Vec<[u32; 3]>,
 }
 
 impl<const D: usize> Grid<D> {
@@ -82,6 +88,7 @@ impl<const D: usize> Grid<D> {
         let fit = (box_len / min_side).floor();
         let cells_per_side = if fit >= 4.0 { fit as usize } else { 1 };
         Self {
+            around: Self::parts_around(cells_per_side),
             cells_per_side,
             side: box_len / cells_per_side as f64,
             box_len,
@@ -118,17 +125,35 @@ impl<const D: usize> Grid<D> {
         if D == 3 { BLOCK_3D[axis] } else { 4 }
     }
 
-    #[inline(always)]
-    fn strides(&self) -> [(u32, u32, u32); D] {
+    fn strides(cells_per_side: usize) -> [(u32, u32, u32); D] {
         let mut block_stride: u32 = (0..D).map(|k| Self::block_side(k) as u32).product();
         let mut cell_stride = 1;
         std::array::from_fn(|k| {
             let side = Self::block_side(k);
             let axis = (side as u32, block_stride, cell_stride);
-            block_stride *= self.cells_per_side.div_ceil(side) as u32;
+            block_stride *= cells_per_side.div_ceil(side) as u32;
             cell_stride *= side as u32;
             axis
         })
+    }
+
+    /// The table [`Self::around`] for `cells_per_side` cells per side.
+    fn parts_around(cells_per_side: usize) -> Vec<[u32; 3]> {
+        let n = cells_per_side as u32;
+        let strides = Self::strides(cells_per_side);
+        (0..D)
+            .flat_map(|k| {
+                (0..n).map(move |c| {
+                    [(c + n - 1) % n, c, (c + 1) % n].map(|c| Self::axis_part(c, strides[k]))
+                })
+            })
+            .collect()
+    }
+
+    /// The parts of the index along `axis` of the coordinates one before, at and one after `c`.
+    #[inline(always)]
+    fn around(&self, axis: usize, c: u32) -> [u32; 3] {
+        self.around[axis * self.cells_per_side + c as usize]
     }
 
     /// Heads for `cells_per_side` cells per side, the last blocks padded with cells that no
@@ -142,10 +167,7 @@ impl<const D: usize> Grid<D> {
 
     #[inline(always)]
     pub fn index(&self, coord: &[u32; D]) -> usize {
-        let strides = self.strides();
-        (0..D)
-            .map(|k| Self::axis_part(coord[k], strides[k]) as usize)
-            .sum()
+        (0..D).map(|k| self.around(k, coord[k])[1] as usize).sum()
     }
 
     pub fn coord_of(&self, x: &Vector<D>) -> [u32; D] {
@@ -232,7 +254,9 @@ impl<const D: usize> Grid<D> {
         }
     }
 
-    /// The 3^D cells around `coord` (or the single cell of a one-cell grid).
+    /// The 3^D cells around `coord` (or the single cell of a one-cell grid), the first axis
+    /// varying fastest, so that the cells come in memory order as far as the blocks of the
+    /// layout allow.
     pub fn neighbourhood(&self, coord: &[u32; D]) -> CellSet {
         let mut set = ([0; 27], 0);
         if self.is_single_cell() {
@@ -240,7 +264,25 @@ impl<const D: usize> Grid<D> {
             set.1 = 1;
             return set;
         }
-        self.collect_block(coord, None, &mut set);
+        // A product of per-axis choices, each axis's parts looked up once; unused axes (d < 3)
+        // take the single choice 0. Fixed-length loops, so that it unrolls: it is built at every
+        // prediction.
+        let mut parts = [[0u32; 3]; 3];
+        let mut choices = [1usize; 3];
+        for (k, &c) in coord.iter().enumerate() {
+            parts[k] = self.around(k, c);
+            choices[k] = 3;
+        }
+        let mut len = 0;
+        for &z in &parts[2][..choices[2]] {
+            for &y in &parts[1][..choices[1]] {
+                for &x in &parts[0][..choices[0]] {
+                    set.0[len] = x + y + z;
+                    len += 1;
+                }
+            }
+        }
+        set.1 = len;
         set
     }
 
@@ -266,48 +308,44 @@ impl<const D: usize> Grid<D> {
     }
 
     /// The 3^(D−1) cells that become neighbours when a particle enters the cell `coord` by moving
-    /// along `axis` (forward if `forward`): the far layer of its new neighbourhood.
+    /// along `axis` (forward if `forward`): the far layer of its new neighbourhood, in the order
+    /// of [`Self::neighbourhood`]. Inlined, and with loops of a length fixed by `D` alone, where
+    /// a product over a run-time choice of axes took some 500 instructions (callgrind) and a copy
+    /// of the whole set on return, at every crossing.
+    #[inline(always)]
     pub fn new_layer(&self, coord: &[u32; D], axis: usize, forward: bool) -> CellSet {
         let mut set = ([0; 27], 0);
         if self.is_single_cell() {
             return set;
         }
-        let mut far = *coord;
-        far[axis] = self.step(coord[axis], forward);
-        self.collect_block(&far, Some(axis), &mut set);
-        set
-    }
-
-    /// Every cell within one step of `centre` along each axis except `fixed`, which stays put;
-    /// the first axis varies fastest, so that the cells come in memory order as far as the
-    /// blocks of the layout allow.
-    #[inline(always)]
-    fn collect_block(&self, centre: &[u32; D], fixed: Option<usize>, set: &mut CellSet) {
-        // A product of per-axis choices, each axis's part of the index computed once; unused
-        // axes (d < 3) take the single choice 0. Fixed-length loops, so that the full
-        // neighbourhood unrolls: it is built at every prediction.
-        let mut parts = [[0u32; 3]; 3];
-        let mut choices = [1usize; 3];
-        let strides = self.strides();
-        for (k, &c) in centre.iter().enumerate() {
-            let part = |c| Self::axis_part(c, strides[k]);
-            parts[k] = if Some(k) == fixed {
-                [part(c); 3]
-            } else {
-                choices[k] = 3;
-                [part(self.step(c, false)), part(c), part(self.step(c, true))]
-            };
-        }
-        let mut len = 0;
-        for &z in &parts[2][..choices[2]] {
-            for &y in &parts[1][..choices[1]] {
-                for &x in &parts[0][..choices[0]] {
-                    set.0[len] = x + y + z;
-                    len += 1;
+        let far = self.around(axis, self.step(coord[axis], forward))[1];
+        // The axes other than `axis`, lower first: it varies fastest.
+        let first = (axis == 0) as usize;
+        let second = if axis == 2 { 1 } else { 2 };
+        match D {
+            1 => {
+                set.0[0] = far;
+                set.1 = 1;
+            }
+            2 => {
+                let xs = self.around(first, coord[first]);
+                for (cell, x) in set.0.iter_mut().zip(xs) {
+                    *cell = far + x;
                 }
+                set.1 = 3;
+            }
+            _ => {
+                let xs = self.around(first, coord[first]);
+                let ys = self.around(second, coord[second]);
+                for (row, y) in set.0.chunks_exact_mut(3).zip(ys) {
+                    for (cell, x) in row.iter_mut().zip(xs) {
+                        *cell = far + x + y;
+                    }
+                }
+                set.1 = 9;
             }
         }
-        set.1 = len;
+        set
     }
 
     /// Links the first `n` particles afresh from their coordinates (dropping any others), each
@@ -326,6 +364,7 @@ impl<const D: usize> Grid<D> {
     /// checkpoints.
     pub fn is_consistent(&self, n: usize, alive: &[bool]) -> bool {
         if Self::head_len(self.cells_per_side) != Some(self.head.len())
+            || self.around != Self::parts_around(self.cells_per_side)
             || [self.next.len(), self.coord.len()] != [n; 2]
             || !(self.side > 0.0 && self.box_len > 0.0)
         {
@@ -367,6 +406,7 @@ impl<const D: usize> Grid<D> {
     pub fn bytes(&self) -> usize {
         (self.head.capacity() + self.next.capacity()) * 4
             + self.coord.capacity() * std::mem::size_of::<[u32; D]>()
+            + self.around.capacity() * std::mem::size_of::<[u32; 3]>()
     }
 }
 
