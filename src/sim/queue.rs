@@ -101,7 +101,7 @@ impl EventQueue {
             heap: Vec::new(),
             inverse_width,
             current: if first.is_finite() {
-                (first * inverse_width) as u64
+                bucket_index(first, inverse_width)
             } else {
                 0
             },
@@ -210,8 +210,7 @@ impl EventQueue {
 
     #[inline(always)]
     fn index_of(&self, time: f64) -> u64 {
-        // Saturates for huge times: still monotonic, so still correct.
-        (time * self.inverse_width) as u64
+        bucket_index(time, self.inverse_width)
     }
 
     #[inline(always)]
@@ -357,8 +356,8 @@ impl EventQueue {
         let mut slot = 0;
         while slot < self.overflow.len() {
             let i = self.overflow[slot] as usize;
-            // Without an addition to `current`, which may be saturated (u64::MAX) like the
-            // indices of the farthest events.
+            // Without an addition to `current`, which may be saturated (see `bucket_index`)
+            // like the indices of the farthest events.
             let index = self.index_of(self.entries[i].time);
             if index <= self.current || index - self.current < self.bucket_head.len() as u64 {
                 // The last particle moves into this slot, which is looked at again.
@@ -509,6 +508,14 @@ impl EventQueue {
     }
 }
 
+/// The index of the bucket of an event at `time` (never negative). It saturates for huge times
+/// (at i64::MAX): still monotonic, so still correct. Through i64, whose conversion from f64 costs
+/// half the instructions of u64's, and the queue converts several times at every event.
+#[inline(always)]
+fn bucket_index(time: f64, inverse_width: f64) -> u64 {
+    (time * inverse_width) as i64 as u64
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -574,7 +581,7 @@ mod tests {
         assert!(queue.is_consistent(n));
     }
 
-    /// Two events a hair apart at a late time, then one far ahead: indices beyond u64 saturate,
+    /// Two events a hair apart at a late time, then one far ahead: indices beyond i64 saturate,
     /// and the queue must still deliver every event in order.
     #[test]
     fn far_events_behind_a_tiny_width_are_still_delivered() {
