@@ -137,8 +137,12 @@ impl<const D: usize> Grid<D> {
         })
     }
 
-    /// The table [`Self::around`] for `cells_per_side` cells per side.
+    /// The table [`Self::around`] for `cells_per_side` cells per side; none in 1D (see
+    /// [`Self::around`]).
     fn parts_around(cells_per_side: usize) -> Vec<[u32; 3]> {
+        if D == 1 {
+            return Vec::new();
+        }
         let n = cells_per_side as u32;
         let strides = Self::strides(cells_per_side);
         (0..D)
@@ -151,8 +155,13 @@ impl<const D: usize> Grid<D> {
     }
 
     /// The parts of the index along `axis` of the coordinates one before, at and one after `c`.
+    /// In 1D a cell's index is its coordinate, and the table would be as long as the head array
+    /// (cells there hold one particle's share of the line), out of the first-level cache.
     #[inline(always)]
     fn around(&self, axis: usize, c: u32) -> [u32; 3] {
+        if D == 1 {
+            return [self.step(c, false), c, self.step(c, true)];
+        }
         self.around[axis * self.cells_per_side + c as usize]
     }
 
@@ -424,6 +433,32 @@ mod tests {
         v.dedup();
         assert_eq!(v.len(), 27);
         assert!(v.contains(&(grid.index(&[9, 0, 3]) as u32)));
+    }
+
+    /// The looked-up parts of the index (and 1D's shortcut past the table) are the layout's.
+    fn check_parts_around<const D: usize>(cells_per_side: u32) {
+        let grid = Grid::<D>::new(cells_per_side as f64, 1.0, 0);
+        for (axis, strides) in Grid::<D>::strides(cells_per_side as usize)
+            .into_iter()
+            .enumerate()
+        {
+            for c in 0..cells_per_side {
+                let [before, at, after] = grid.around(axis, c);
+                let part = |c| Grid::<D>::axis_part(c, strides);
+                assert_eq!(before, part(grid.step(c, false)), "axis {axis}, {c}");
+                assert_eq!(at, part(c), "axis {axis}, {c}");
+                assert_eq!(after, part(grid.step(c, true)), "axis {axis}, {c}");
+            }
+        }
+    }
+
+    #[test]
+    fn looked_up_index_parts_follow_the_layout() {
+        for side in [4, 5, 9, 50] {
+            check_parts_around::<1>(side);
+            check_parts_around::<2>(side);
+            check_parts_around::<3>(side);
+        }
     }
 
     /// The corners that `prefetch_heads` asks for share a cache line (16 heads) with every cell
