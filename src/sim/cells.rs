@@ -76,9 +76,9 @@ pub struct Grid<const D: usize> {
     pub coord: Vec<[u32; D]>,
     /// Per axis and coordinate (`axis * cells_per_side + c`): that axis's part of the index
     /// (see [`Self::axis_part`]) of the coordinates one before, at and one after `c`, wrapping
-    /// round the box. Every crossing and prediction builds a cell set, and looked up the parts
-    /// cost a load from a table in the first-level cache where computed they cost a division,
-    /// a remainder and two wrap tests per coordinate.
+    /// round the box; empty in 1D (see [`Self::around`]). Every crossing and prediction builds
+    /// a cell set: looked up, a coordinate's parts cost one load from the first-level cache,
+    /// where computing them cost a division, a remainder and two wrap tests.
     around: Vec<[u32; 3]>,
 }
 
