@@ -729,11 +729,11 @@ impl<const D: usize> Simulation<D> {
         };
         let mut candidates = [0u32; CHUNK];
         let mut count = 0;
-        let mut evaluate = |sim: &Self, candidates: &[u32]| {
+        let mut evaluate = |sim: &Self, candidates: &mut [u32]| {
             // The filter looks at the nearest image only: a single cell times every candidate
             // over every image instead.
             if sim.grid.is_single_cell() {
-                for &k in candidates {
+                for &mut k in candidates {
                     let t = sim.pair_time_any_image(i, k as usize, best);
                     if t < best {
                         best = t;
@@ -745,17 +745,19 @@ impl<const D: usize> Simulation<D> {
             let bi = &sim.bodies[i];
             let ri = sim.unwrapped_position_now(i);
             let horizon = best - sim.time;
-            let mut close = [0u32; CHUNK];
+            // The ones it lets through are packed to the front in place: the write never passes
+            // the read, and a second array would be zeroed at every scan.
             let mut n_close = 0;
-            for &k in candidates {
+            for read in 0..candidates.len() {
+                let k = candidates[read];
                 let bk = &sim.bodies[k as usize];
                 let dr = sim.separation_from(&ri, k as usize);
                 let dv = sub(&bk.vel, &bi.vel);
-                close[n_close] = k;
+                candidates[n_close] = k;
                 n_close +=
                     may_touch_before(&dr, &dv, 0.5 * (bi.diameter + bk.diameter), horizon) as usize;
             }
-            for &k in &close[..n_close] {
+            for &k in &candidates[..n_close] {
                 // The partner's collision count is read after the scan if it found someone new:
                 // ask for it now.
                 prefetch(&sim.predictions[k as usize].count);
@@ -782,7 +784,7 @@ impl<const D: usize> Simulation<D> {
         }
         while live > 0 {
             if count + live > CHUNK {
-                evaluate(self, &candidates[..count]);
+                evaluate(self, &mut candidates[..count]);
                 count = 0;
             }
             let mut still = 0;
@@ -801,7 +803,7 @@ impl<const D: usize> Simulation<D> {
             }
             live = still;
         }
-        evaluate(self, &candidates[..count]);
+        evaluate(self, &mut candidates[..count]);
         let p = &mut self.predictions[i];
         // Most crossings find nobody new: the old partner's count, a cache miss, stays unread.
         let found = partner != p.partner || best != p.collision_time;
