@@ -5,6 +5,8 @@
 //! pair changes while both stay in their cells and the prediction made with the old one is wrong
 //! (the engine times a one-cell box over every image instead).
 
+use std::hint::select_unpredictable;
+
 use super::vector::Vector;
 
 pub const NONE: u32 = u32::MAX;
@@ -21,15 +23,40 @@ const COUNT_SATURATED: u32 = u32::MAX >> INDEX_BITS;
 /// The head word of an empty cell.
 const EMPTY: u32 = 0;
 
-/// How many members follow the first in a cell of `count` members, for a walk that stops when
-/// none are left; an uncounted (saturated) cell gets more than any list holds, so that its walk
-/// runs to the [`NONE`] link instead.
-#[inline(always)]
-pub fn followers(count: u32) -> u32 {
-    if count == COUNT_SATURATED {
-        u32::MAX
-    } else {
-        count.wrapping_sub(1)
+/// A walk's place in a cell list, in the format of a head word: the member it is at, and how
+/// many members are left from there on, that one included (if [`COUNT_SATURATED`], at least
+/// that many: the walk then runs to the [`NONE`] link). A cell's head word is the cursor at its
+/// first member, so that a walk starts without decoding it; [`EMPTY`] is no place at all.
+#[derive(Clone, Copy, PartialEq, Debug)]
+pub struct Cursor(u32);
+
+impl Cursor {
+    pub const ENDED: Self = Self(EMPTY);
+
+    #[inline(always)]
+    pub fn member(self) -> u32 {
+        self.0 & INDEX_MASK
+    }
+
+    /// Whether a member may follow this one.
+    #[inline(always)]
+    pub fn has_next(self) -> bool {
+        self.0 >> INDEX_BITS > 1
+    }
+
+    /// The cursor at `link`, the member's link, read where [`Self::has_next`]; ended otherwise,
+    /// or where the link ends the list. Without a branch: where a list ends is a coin toss.
+    #[inline(always)]
+    pub fn advance(self, link: u32) -> Self {
+        let left = self.0 >> INDEX_BITS;
+        let after = left - (left != COUNT_SATURATED) as u32;
+        let on = self.has_next() & (link != NONE);
+        select_unpredictable(on, Self(link | after << INDEX_BITS), Self::ENDED)
+    }
+
+    #[inline(always)]
+    pub fn is_live(self) -> bool {
+        self != Self::ENDED
     }
 }
 
@@ -194,6 +221,12 @@ impl<const D: usize> Grid<D> {
             (c + 1) as f64 * self.side
         };
         (c as f64 * self.side, upper)
+    }
+
+    /// A walk's start in `cell`'s list (ended if it is empty).
+    #[inline(always)]
+    pub fn cursor(&self, cell: usize) -> Cursor {
+        Cursor(self.head[cell])
     }
 
     /// The first member of `cell` and how many it holds (if [`COUNT_SATURATED`], at least that
@@ -587,6 +620,39 @@ mod tests {
 
     /// A cell crowded past what its count can say (small spheres in a cell sized for a large
     /// one) is recounted as it empties, so that the count is exact again below the cap.
+    #[test]
+    fn a_cursor_walks_every_member_without_reading_the_last_link() {
+        let crowd = COUNT_SATURATED as usize + 3;
+        // Cells of none, one, two, and more members than the count holds.
+        for (members, coord) in [(0, [0, 0]), (1, [1, 0]), (2, [2, 0]), (crowd, [3, 0])] {
+            let mut grid = Grid::<2>::new(40.0, 10.0, crowd);
+            for i in 0..members {
+                grid.insert(i, coord);
+            }
+            let mut cursor = grid.cursor(grid.index(&coord));
+            let mut walked = Vec::new();
+            let mut links_read = 0;
+            while cursor.is_live() {
+                let k = cursor.member();
+                walked.push(k as usize);
+                // What the scan does: a link is read only where one may follow.
+                let link = if cursor.has_next() {
+                    links_read += 1;
+                    grid.next[k as usize]
+                } else {
+                    NONE
+                };
+                cursor = cursor.advance(link);
+            }
+            let expected: Vec<usize> = grid.members(grid.index(&coord)).collect();
+            assert_eq!(walked, expected, "{members} members");
+            assert_eq!(walked.len(), members);
+            // The saturated cell's walk runs to its last member's NONE link.
+            let last_read = members > COUNT_SATURATED as usize;
+            assert_eq!(links_read, members.saturating_sub(1) + last_read as usize);
+        }
+    }
+
     #[test]
     fn a_crowded_cell_is_counted_again_as_it_empties() {
         let crowd = COUNT_SATURATED as usize + 3;

@@ -771,16 +771,14 @@ impl<const D: usize> Simulation<D> {
         // The cell lists are walked all at once, one member of each per round, with the lists
         // that ended dropped without a branch: how many members a cell holds is as random as
         // the coin toss above, and a walk list by list mispredicts the end of nearly every one.
-        // Each cursor knows how many members follow it, so the last member's link, a cache
-        // miss, is never read.
-        let mut cursors = [NONE; 27];
-        let mut followers = [0u32; 27];
+        // Each cursor knows how many members are left, so the last member's link, a cache
+        // miss, is never read. A cursor is a head word as it is stored: starting a walk over 9
+        // or 27 cells, four in five of them empty at φ = 0.1, costs a load and a store per cell.
+        let mut cursors = [cells::Cursor::ENDED; 27];
         let mut live = 0;
         for &c in cells {
-            let (first, members) = self.grid.list_start(c as usize);
-            cursors[live] = first;
-            followers[live] = cells::followers(members);
-            live += (members != 0) as usize;
+            cursors[live] = self.grid.cursor(c as usize);
+            live += cursors[live].is_live() as usize;
         }
         while live > 0 {
             if count + live > CHUNK {
@@ -789,17 +787,17 @@ impl<const D: usize> Simulation<D> {
             }
             let mut still = 0;
             for a in 0..live {
-                let (k, left) = (cursors[a], followers[a]);
+                let cursor = cursors[a];
+                let k = cursor.member();
                 self.prefetch_body(k as usize);
                 candidates[count] = k;
                 count += (k as usize != i) as usize;
                 // Where none follow, a read of i's own link, in cache, stands in for k's.
-                let more = left != 0;
+                let more = cursor.has_next();
                 let link = self.grid.next[select_unpredictable(more, k, i as u32) as usize];
-                let next = select_unpredictable(more, link, NONE);
+                let next = cursor.advance(link);
                 cursors[still] = next;
-                followers[still] = left.wrapping_sub(1);
-                still += (next != NONE) as usize;
+                still += next.is_live() as usize;
             }
             live = still;
         }
