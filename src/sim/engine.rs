@@ -733,7 +733,7 @@ impl<const D: usize> Simulation<D> {
             // The filter looks at the nearest image only: a single cell times every candidate
             // over every image instead.
             if sim.grid.is_single_cell() {
-                for &mut k in candidates {
+                for &k in candidates.iter() {
                     let t = sim.pair_time_any_image(i, k as usize, best);
                     if t < best {
                         best = t;
@@ -864,7 +864,9 @@ impl<const D: usize> Simulation<D> {
     /// Predicts both particles of a collision afresh, so that the cache misses of the second
     /// half overlap the first: `j`'s cell heads are asked for before `i`'s scan; `i`'s event is
     /// filed only after `j`'s scan, its calendar bucket's head (a miss once N is large) asked
-    /// for before it; the partners' collision counts are read last.
+    /// for before it; the bucket that `j`'s old event leaves, whose list its refiling walks, is
+    /// asked for before `i`'s scan and the list's first entry after it; the partners' collision
+    /// counts are read last.
     fn predict_pair(&mut self, i: usize, j: usize) {
         let cells_j = self.grid.neighbourhood(&self.grid.coord[j]);
         self.grid.prefetch_heads(&cells_j);
