@@ -153,7 +153,7 @@ impl EventQueue {
     /// meaningless one, harmless, if it goes to the heap or the overflow).
     #[inline(always)]
     pub fn prefetch_bucket(&self, time: f64) {
-        super::prefetch(&self.bucket_head[self.bucket_of(self.index_of(time))]);
+        super::prefetch(&self.bucket_head[self.bucket_at(time)]);
     }
 
     /// Asks for what taking `particle` out of its bucket will read first, its bucket's head
@@ -181,7 +181,7 @@ impl EventQueue {
     #[inline(always)]
     fn bucket_holding(&self, particle: usize) -> Option<usize> {
         let entry = &self.entries[particle];
-        (entry.place == IN_BUCKET).then(|| self.bucket_of(self.index_of(entry.time)))
+        (entry.place == IN_BUCKET).then(|| self.bucket_at(entry.time))
     }
 
     pub fn time_of(&self, particle: usize) -> f64 {
@@ -211,6 +211,12 @@ impl EventQueue {
     #[inline(always)]
     fn index_of(&self, time: f64) -> u64 {
         bucket_index(time, self.inverse_width)
+    }
+
+    /// The bucket whose list holds an event at `time` if it lies within the calendar's turn.
+    #[inline(always)]
+    fn bucket_at(&self, time: f64) -> usize {
+        self.bucket_of(self.index_of(time))
     }
 
     #[inline(always)]
@@ -255,7 +261,7 @@ impl EventQueue {
         match self.entries[i].place {
             NEVER => {}
             IN_BUCKET => {
-                let b = self.bucket_of(self.index_of(self.entries[i].time));
+                let b = self.bucket_at(self.entries[i].time);
                 self.unlink(i, b);
                 self.in_buckets -= 1;
             }
@@ -451,33 +457,26 @@ impl EventQueue {
             }
             seen[i] = true;
         }
-        let mut walk = |head: u32, fits: &dyn Fn(u64) -> bool| -> Option<usize> {
-            let (mut k, mut count) = (head, 0);
-            while k != NIL {
-                let i = k as usize;
-                if i >= n
-                    || seen[i]
-                    || self.entries[i].place != IN_BUCKET
-                    || !self.entries[i].time.is_finite()
-                    || !fits(self.index_of(self.entries[i].time))
-                {
-                    return None;
-                }
-                seen[i] = true;
-                count += 1;
-                k = self.entries[i].next;
-            }
-            Some(count)
-        };
         let turn = self.bucket_head.len() as u64;
         let mut in_buckets = 0;
         for (b, &head) in self.bucket_head.iter().enumerate() {
-            let fits = |index: u64| {
-                index > self.current && index - self.current < turn && self.bucket_of(index) == b
-            };
-            match walk(head, &fits) {
-                Some(count) => in_buckets += count,
-                None => return false,
+            let mut k = head;
+            while k != NIL {
+                let i = k as usize;
+                if i >= n || seen[i] || self.entries[i].place != IN_BUCKET {
+                    return false;
+                }
+                let (time, index) = (self.entries[i].time, self.index_of(self.entries[i].time));
+                if !time.is_finite()
+                    || index <= self.current
+                    || index - self.current >= turn
+                    || self.bucket_of(index) != b
+                {
+                    return false;
+                }
+                seen[i] = true;
+                in_buckets += 1;
+                k = self.entries[i].next;
             }
         }
         for (slot, &k) in self.overflow.iter().enumerate() {
