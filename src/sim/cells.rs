@@ -114,8 +114,8 @@ impl<const D: usize> Grid<D> {
     pub fn new(box_len: f64, min_side: f64, capacity: usize) -> Self {
         let fit = (box_len / min_side).floor();
         let cells_per_side = if fit >= 4.0 { fit as usize } else { 1 };
-        Self {
-            around: Self::parts_around(cells_per_side),
+        let mut grid = Self {
+            around: Vec::new(),
             cells_per_side,
             side: box_len / cells_per_side as f64,
             box_len,
@@ -126,7 +126,9 @@ impl<const D: usize> Grid<D> {
             ],
             next: vec![NONE; capacity],
             coord: vec![[0; D]; capacity],
-        }
+        };
+        grid.around = grid.parts_around();
+        grid
     }
 
     /// A box too small for a real grid: every pair is a neighbour pair (see the module's note).
@@ -164,18 +166,17 @@ impl<const D: usize> Grid<D> {
         })
     }
 
-    /// The table [`Self::around`] for `cells_per_side` cells per side; none in 1D (see
-    /// [`Self::around`]).
-    fn parts_around(cells_per_side: usize) -> Vec<[u32; 3]> {
+    /// The table [`Self::around`] for this grid's side; none in 1D (see [`Self::around`]).
+    fn parts_around(&self) -> Vec<[u32; 3]> {
         if D == 1 {
             return Vec::new();
         }
-        let n = cells_per_side as u32;
-        let strides = Self::strides(cells_per_side);
+        let strides = Self::strides(self.cells_per_side);
         (0..D)
             .flat_map(|k| {
-                (0..n).map(move |c| {
-                    [(c + n - 1) % n, c, (c + 1) % n].map(|c| Self::axis_part(c, strides[k]))
+                (0..self.cells_per_side as u32).map(move |c| {
+                    [self.step(c, false), c, self.step(c, true)]
+                        .map(|c| Self::axis_part(c, strides[k]))
                 })
             })
             .collect()
@@ -406,7 +407,7 @@ impl<const D: usize> Grid<D> {
     /// checkpoints.
     pub fn is_consistent(&self, n: usize, alive: &[bool]) -> bool {
         if Self::head_len(self.cells_per_side) != Some(self.head.len())
-            || self.around != Self::parts_around(self.cells_per_side)
+            || self.around != self.parts_around()
             || [self.next.len(), self.coord.len()] != [n; 2]
             || !(self.side > 0.0 && self.box_len > 0.0)
         {
@@ -478,9 +479,10 @@ mod tests {
             for c in 0..cells_per_side {
                 let [before, at, after] = grid.around(axis, c);
                 let part = |c| Grid::<D>::axis_part(c, strides);
-                assert_eq!(before, part(grid.step(c, false)), "axis {axis}, {c}");
+                let n = cells_per_side;
+                assert_eq!(before, part((c + n - 1) % n), "axis {axis}, {c}");
                 assert_eq!(at, part(c), "axis {axis}, {c}");
-                assert_eq!(after, part(grid.step(c, true)), "axis {axis}, {c}");
+                assert_eq!(after, part((c + 1) % n), "axis {axis}, {c}");
             }
         }
     }
