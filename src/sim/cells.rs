@@ -224,6 +224,17 @@ impl<const D: usize> Grid<D> {
         (c as f64 * self.side, upper)
     }
 
+    /// Whether the neighbourhood of cell `coord` may hold a particle whose nearest image
+    /// from one in `coord` is not its position in the box: where it reaches across the box's
+    /// edge, or where the box is under five cells wide. Elsewhere two such particles lie less
+    /// than two cell sides apart along every axis, under half the box (at least five sides),
+    /// so the nearest image is the separation itself.
+    #[inline(always)]
+    pub fn wraps_around(&self, coord: &[u32; D]) -> bool {
+        let last = self.cells_per_side as u32 - 1;
+        self.cells_per_side < 5 || coord.iter().fold(false, |edge, &c| edge | (c == 0) | (c == last))
+    }
+
     /// A walk's start in `cell`'s list (ended if it is empty).
     #[inline(always)]
     pub fn cursor(&self, cell: usize) -> Cursor {

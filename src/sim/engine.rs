@@ -729,6 +729,7 @@ impl<const D: usize> Simulation<D> {
         };
         let mut candidates = [0u32; CHUNK];
         let mut count = 0;
+        let wraps = self.grid.wraps_around(&self.grid.coord[i]);
         let mut evaluate = |sim: &Self, candidates: &mut [u32]| {
             // The filter looks at the nearest image only: a single cell times every candidate
             // over every image instead.
@@ -742,21 +743,12 @@ impl<const D: usize> Simulation<D> {
                 }
                 return;
             }
-            let bi = &sim.bodies[i];
-            let ri = sim.unwrapped_position_now(i);
             let horizon = best - sim.time;
-            // The ones it lets through are packed to the front in place: the write never passes
-            // the read, and a second array would be zeroed at every scan.
-            let mut n_close = 0;
-            for read in 0..candidates.len() {
-                let k = candidates[read];
-                let bk = &sim.bodies[k as usize];
-                let dr = sim.separation_from(&ri, k as usize);
-                let dv = sub(&bk.vel, &bi.vel);
-                candidates[n_close] = k;
-                n_close +=
-                    may_touch_before(&dr, &dv, 0.5 * (bi.diameter + bk.diameter), horizon) as usize;
-            }
+            let n_close = if wraps {
+                sim.filter::<true>(i, horizon, candidates)
+            } else {
+                sim.filter::<false>(i, horizon, candidates)
+            };
             for &k in &candidates[..n_close] {
                 // The partner's collision count is read after the scan if it found someone new:
                 // ask for it now.
@@ -808,6 +800,33 @@ impl<const D: usize> Simulation<D> {
         p.collision_time = best;
         p.partner = partner;
         found
+    }
+
+    /// [`Self::scan_cells`]'s filter: packs the candidates that may touch `i` within `horizon`
+    /// to the front of `candidates`, in place (the write never passes the read, and a second
+    /// array would be zeroed at every scan), and returns how many. Only where `i`'s
+    /// neighbourhood reaches across the box's edge (`WRAPS`, see [`Grid::wraps_around`]) can
+    /// a separation need its nearest image; elsewhere the shift would be zero, and the filter
+    /// is spared it.
+    #[inline(always)]
+    fn filter<const WRAPS: bool>(&self, i: usize, horizon: f64, candidates: &mut [u32]) -> usize {
+        let bi = &self.bodies[i];
+        let ri = self.unwrapped_position_now(i);
+        let mut n_close = 0;
+        for read in 0..candidates.len() {
+            let k = candidates[read];
+            let bk = &self.bodies[k as usize];
+            let dr = if WRAPS {
+                self.separation_from(&ri, k as usize)
+            } else {
+                sub(&self.unwrapped_position_now(k as usize), &ri)
+            };
+            let dv = sub(&bk.vel, &bi.vel);
+            candidates[n_close] = k;
+            n_close +=
+                may_touch_before(&dr, &dv, 0.5 * (bi.diameter + bk.diameter), horizon) as usize;
+        }
+        n_close
     }
 
     /// Completes a prediction that [`Self::scan_cells`] changed.
