@@ -216,12 +216,19 @@ impl<const D: usize> Grid<D> {
     /// the box edge itself, with no round-off from `n · side`.
     #[inline(always)]
     pub fn walls(&self, c: u32) -> (f64, f64) {
-        let upper = if c as usize + 1 == self.cells_per_side {
+        (self.wall(c, false), self.wall(c, true))
+    }
+
+    /// The upper wall of cell coordinate `c` along an axis if `forward`, else the lower, as
+    /// [`Self::walls`]: the one a particle moving that way crosses.
+    #[inline(always)]
+    pub fn wall(&self, c: u32, forward: bool) -> f64 {
+        let w = c + forward as u32;
+        if w as usize == self.cells_per_side {
             self.box_len
         } else {
-            (c + 1) as f64 * self.side
-        };
-        (c as f64 * self.side, upper)
+            w as f64 * self.side
+        }
     }
 
     /// Whether the neighbourhood of cell `coord` may hold a particle whose nearest image
@@ -231,8 +238,15 @@ impl<const D: usize> Grid<D> {
     /// so the nearest image is the separation itself.
     #[inline(always)]
     pub fn wraps_around(&self, coord: &[u32; D]) -> bool {
-        let last = self.cells_per_side as u32 - 1;
-        self.cells_per_side < 5 || coord.iter().fold(false, |edge, &c| edge | (c == 0) | (c == last))
+        // c − 1 wraps below zero for the first cell, and lies at or above n − 2 for the last.
+        let inner = if self.cells_per_side < 5 {
+            0
+        } else {
+            self.cells_per_side as u32 - 2
+        };
+        coord
+            .iter()
+            .fold(false, |edge, &c| edge | (c.wrapping_sub(1) >= inner))
     }
 
     /// A walk's start in `cell`'s list (ended if it is empty).
@@ -310,7 +324,9 @@ impl<const D: usize> Grid<D> {
 
     /// The 3^D cells around `coord` (or the single cell of a one-cell grid), the first axis
     /// varying fastest, so that the cells come in memory order as far as the blocks of the
-    /// layout allow.
+    /// layout allow. Inlined: it is built at every prediction, and a call returned the whole
+    /// set through memory, where the prefetch of the next event's heads reads only its corners.
+    #[inline(always)]
     pub fn neighbourhood(&self, coord: &[u32; D]) -> CellSet {
         let mut set = ([0; 27], 0);
         if self.is_single_cell() {

@@ -729,7 +729,6 @@ impl<const D: usize> Simulation<D> {
         };
         let mut candidates = [0u32; CHUNK];
         let mut count = 0;
-        let wraps = self.grid.wraps_around(&self.grid.coord[i]);
         let mut evaluate = |sim: &Self, candidates: &mut [u32]| {
             // The filter looks at the nearest image only: a single cell times every candidate
             // over every image instead.
@@ -744,7 +743,7 @@ impl<const D: usize> Simulation<D> {
                 return;
             }
             let horizon = best - sim.time;
-            let n_close = if wraps {
+            let n_close = if sim.grid.wraps_around(&sim.grid.coord[i]) {
                 sim.filter::<true>(i, horizon, candidates)
             } else {
                 sim.filter::<false>(i, horizon, candidates)
@@ -793,7 +792,9 @@ impl<const D: usize> Simulation<D> {
             }
             live = still;
         }
-        evaluate(self, &mut candidates[..count]);
+        if count > 0 {
+            evaluate(self, &mut candidates[..count]);
+        }
         let p = &mut self.predictions[i];
         // Most crossings find nobody new: the old partner's count, a cache miss, stays unread.
         let found = partner != p.partner || best != p.collision_time;
@@ -851,9 +852,8 @@ impl<const D: usize> Simulation<D> {
         let (mut best, mut code) = (f64::INFINITY, 0u8);
         for (k, &c) in coord.iter().enumerate() {
             let v = b.vel[k];
-            let (lower, upper) = self.grid.walls(c);
             let forward = v > 0.0;
-            let wall = if forward { upper } else { lower };
+            let wall = self.grid.wall(c, forward);
             // At rest along this axis it never crosses (the quotient would be ±∞ or NaN).
             let dt = if v == 0.0 {
                 f64::INFINITY
