@@ -130,15 +130,28 @@ impl EventQueue {
         }
     }
 
-    /// The particle most likely to have the event after the earliest.
+    /// The particles most likely to have the event after the earliest: the earlier of the
+    /// heap's next two; where the heap holds only the earliest, the first two in the list of
+    /// the next bucket, or of the one after if that is empty (a list is in no order, and most
+    /// often one or two long). Two at most, padded with `None`.
     #[inline]
-    pub fn runner_up(&self) -> Option<usize> {
+    pub fn runners_up(&self) -> [Option<usize>; 2] {
         match self.heap.get(1..3.min(self.heap.len())) {
-            Some([a, b]) => Some(if a.0 <= b.0 { a.1 } else { b.1 } as usize),
-            Some([a]) => Some(a.1 as usize),
+            Some([a, b]) => [Some(if a.0 <= b.0 { a.1 } else { b.1 } as usize), None],
+            Some([a]) => [Some(a.1 as usize), None],
             _ => {
-                let head = self.bucket_head[self.bucket_ahead(1)];
-                (head != NIL).then_some(head as usize)
+                let mut head = self.bucket_head[self.bucket_ahead(1)];
+                if head == NIL {
+                    head = self.bucket_head[self.bucket_ahead(2)];
+                }
+                if head == NIL {
+                    return [None, None];
+                }
+                let second = self.entries[head as usize].next;
+                [
+                    Some(head as usize),
+                    (second != NIL).then_some(second as usize),
+                ]
             }
         }
     }
