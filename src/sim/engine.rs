@@ -36,6 +36,21 @@ struct Body<const D: usize> {
     diameter: f64,
 }
 
+/// A scan for particle `i`'s next collision in progress: the candidates collected and not yet
+/// timed, and the earliest collision among those timed ([`Simulation::scan_cells`]).
+struct Scan {
+    i: usize,
+    best: f64,
+    partner: u32,
+    candidates: [u32; Scan::CHUNK],
+    count: usize,
+}
+
+impl Scan {
+    /// Candidates timed at once at most: enough for a neighbourhood at the densities simulated.
+    const CHUNK: usize = 64;
+}
+
 /// A particle's own event state, read at each of its events and at each of its partners'
 /// (the staleness check): one half cache line. The crossing time is not kept: it is a function
 /// of the body and the cell, and the queue holds the earlier of the two times.
@@ -718,55 +733,41 @@ impl<const D: usize> Simulation<D> {
     /// other work, so that the miss overlaps it.
     ///
     /// The neighbours' bodies are mostly cache misses, so the scan first collects the candidates
-    /// and asks for all their cache lines at once, then computes: the misses overlap instead of
-    /// queueing one behind the other. The computing is in two passes: a branch-free filter over
-    /// all candidates (whether a pair approaches and can touch is a coin toss that a branch
-    /// would mispredict half the time), then exact times for the few it lets through.
+    /// and asks for all their cache lines at once ([`Self::walk`]), then computes
+    /// ([`Self::time_candidates`]): the misses overlap instead of queueing one behind the
+    /// other.
     #[must_use]
     fn scan_cells(&mut self, i: usize, cells: &[u32]) -> bool {
-        const CHUNK: usize = 64;
-        let (mut best, mut partner) = {
-            let p = &self.predictions[i];
-            (p.collision_time, p.partner)
-        };
-        let mut candidates = [0u32; CHUNK];
-        let mut count = 0;
-        let mut evaluate = |sim: &Self, candidates: &mut [u32]| {
-            // The filter looks at the nearest image only: a single cell times every candidate
-            // over every image instead.
-            if sim.grid.is_single_cell() {
-                for &k in candidates.iter() {
-                    let t = sim.pair_time_any_image(i, k as usize, best);
-                    if t < best {
-                        best = t;
-                        partner = k;
-                    }
-                }
-                return;
-            }
-            let horizon = best - sim.time;
-            let n_close = if sim.grid.wraps_around(&sim.grid.coord[i]) {
-                sim.filter::<true>(i, horizon, candidates)
-            } else {
-                sim.filter::<false>(i, horizon, candidates)
-            };
-            for &k in &candidates[..n_close] {
-                // The partner's collision count is read after the scan if it found someone new:
-                // ask for it now.
-                prefetch(&sim.predictions[k as usize].count);
-                let t = sim.pair_time(i, k as usize, best);
-                if t < best {
-                    best = t;
-                    partner = k;
-                }
-            }
-        };
-        // The cell lists are walked all at once, one member of each per round, with the lists
-        // that ended dropped without a branch: how many members a cell holds is as random as
-        // the coin toss above, and a walk list by list mispredicts the end of nearly every one.
-        // Each cursor knows how many members are left, so the last member's link, a cache
-        // miss, is never read. A cursor is a head word as it is stored: starting a walk over 9
-        // or 27 cells, four in five of them empty at φ = 0.1, costs a load and a store per cell.
+        let mut scan = self.begin_scan(i);
+        self.walk(&mut scan, cells);
+        self.finish_scan(&mut scan)
+    }
+
+    /// A scan for an earlier collision of `i` than its prediction's.
+    #[inline(always)]
+    fn begin_scan(&self, i: usize) -> Scan {
+        let p = &self.predictions[i];
+        Scan {
+            i,
+            best: p.collision_time,
+            partner: p.partner,
+            candidates: [0; Scan::CHUNK],
+            count: 0,
+        }
+    }
+
+    /// Collects the members of `cells` as the scan's candidates and asks for their bodies,
+    /// timing the candidates whenever the chunk would overflow.
+    ///
+    /// The cell lists are walked all at once, one member of each per round, with the lists that
+    /// ended dropped without a branch: how many members a cell holds is random, and a walk list
+    /// by list mispredicts the end of nearly every one. Each cursor knows how many members are
+    /// left, so the last member's link, a cache miss, is never read. A cursor is a head word
+    /// as it is stored: starting a walk over 9 or 27 cells, four in five of them empty at
+    /// φ = 0.1, costs a load and a store per cell.
+    #[inline(always)]
+    fn walk(&self, scan: &mut Scan, cells: &[u32]) {
+        let i = scan.i;
         let mut cursors = [cells::Cursor::ENDED; 27];
         let mut live = 0;
         for &c in cells {
@@ -774,17 +775,16 @@ impl<const D: usize> Simulation<D> {
             live += cursors[live].is_live() as usize;
         }
         while live > 0 {
-            if count + live > CHUNK {
-                evaluate(self, &mut candidates[..count]);
-                count = 0;
+            if scan.count + live > Scan::CHUNK {
+                self.time_candidates(scan);
             }
             let mut still = 0;
             for a in 0..live {
                 let cursor = cursors[a];
                 let k = cursor.member();
                 self.prefetch_body(k as usize);
-                candidates[count] = k;
-                count += (k as usize != i) as usize;
+                scan.candidates[scan.count] = k;
+                scan.count += (k as usize != i) as usize;
                 // Where none follow, a read of i's own link, in cache, stands in for k's.
                 let more = cursor.has_next();
                 let link = self.grid.next[select_unpredictable(more, k, i as u32) as usize];
@@ -794,14 +794,57 @@ impl<const D: usize> Simulation<D> {
             }
             live = still;
         }
-        if count > 0 {
-            evaluate(self, &mut candidates[..count]);
+    }
+
+    /// Times the scan's candidates and empties its chunk. In two passes: a branch-free filter
+    /// over all of them (whether a pair approaches and can touch is a coin toss that a branch
+    /// would mispredict half the time), then exact times for the few it lets through.
+    fn time_candidates(&self, scan: &mut Scan) {
+        let i = scan.i;
+        let candidates = &mut scan.candidates[..scan.count];
+        scan.count = 0;
+        // The filter looks at the nearest image only: a single cell times every candidate over
+        // every image instead.
+        if self.grid.is_single_cell() {
+            for &k in candidates.iter() {
+                let t = self.pair_time_any_image(i, k as usize, scan.best);
+                if t < scan.best {
+                    scan.best = t;
+                    scan.partner = k;
+                }
+            }
+            return;
         }
-        let p = &mut self.predictions[i];
+        let horizon = scan.best - self.time;
+        let n_close = if self.grid.wraps_around(&self.grid.coord[i]) {
+            self.filter::<true>(i, horizon, candidates)
+        } else {
+            self.filter::<false>(i, horizon, candidates)
+        };
+        for &k in &candidates[..n_close] {
+            // The partner's collision count is read after the scan if it found someone new: ask
+            // for it now.
+            prefetch(&self.predictions[k as usize].count);
+            let t = self.pair_time(i, k as usize, scan.best);
+            if t < scan.best {
+                scan.best = t;
+                scan.partner = k;
+            }
+        }
+    }
+
+    /// Times the candidates left and sets the prediction: whether it changed, as
+    /// [`Self::scan_cells`].
+    #[inline(always)]
+    fn finish_scan(&mut self, scan: &mut Scan) -> bool {
+        if scan.count > 0 {
+            self.time_candidates(scan);
+        }
+        let p = &mut self.predictions[scan.i];
         // Most crossings find nobody new: the old partner's count, a cache miss, stays unread.
-        let found = partner != p.partner || best != p.collision_time;
-        p.collision_time = best;
-        p.partner = partner;
+        let found = scan.partner != p.partner || scan.best != p.collision_time;
+        p.collision_time = scan.best;
+        p.partner = scan.partner;
         found
     }
 
@@ -883,19 +926,25 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Predicts both particles of a collision afresh, so that the cache misses of the second
-    /// half overlap the first: `j`'s cell heads are asked for before `i`'s scan; `i`'s event is
-    /// filed only after `j`'s scan, its calendar bucket's head (a miss once N is large) asked
-    /// for before it; the bucket that `j`'s old event leaves, whose list its refiling walks, is
-    /// asked for before `i`'s scan and the list's first entry after it; the partners' collision
-    /// counts are read last.
+    /// half overlap the first: `j`'s cell heads are asked for before `i`'s walk; `j`'s walk,
+    /// which asks for its candidates' bodies, comes before `i`'s candidates are timed, so that
+    /// their bodies have `j`'s walk to arrive in; `i`'s event is filed only after `j`'s scan,
+    /// its calendar bucket's head (a miss once N is large) asked for before it; the bucket that
+    /// `j`'s old event leaves, whose list its refiling walks, is asked for before `i`'s walk and
+    /// the list's first entry after `i`'s timing; the partners' collision counts are read last.
     fn predict_pair(&mut self, i: usize, j: usize) {
-        let cells_j = self.grid.neighbourhood(&self.grid.coord[j]);
-        self.grid.prefetch_heads(&cells_j);
+        let (cells_j, len_j) = self.grid.neighbourhood(&self.grid.coord[j]);
+        self.grid.prefetch_heads(&(cells_j, len_j));
         self.queue.prefetch_bucket_of(j);
-        let found_i = self.rescan(i);
+        let (cells_i, len_i) = self.grid.neighbourhood(&self.grid.coord[i]);
+        let mut scan_i = self.begin_rescan(i);
+        self.walk(&mut scan_i, &cells_i[..len_i]);
+        let mut scan_j = self.begin_rescan(j);
+        self.walk(&mut scan_j, &cells_j[..len_j]);
+        let found_i = self.finish_scan(&mut scan_i);
         self.queue.prefetch_bucket_list_of(j);
         let crossing = self.crossing_and_prefetch_bucket(i);
-        let found_j = self.rescan_in(j, cells_j);
+        let found_j = self.finish_scan(&mut scan_j);
         let crossing_j = self.crossing_and_prefetch_bucket(j);
         self.file_with(i, crossing);
         self.file_with(j, crossing_j);
@@ -910,12 +959,14 @@ impl<const D: usize> Simulation<D> {
     /// [`Self::scan_cells`].
     #[must_use]
     fn rescan(&mut self, i: usize) -> bool {
-        self.rescan_in(i, self.grid.neighbourhood(&self.grid.coord[i]))
+        let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
+        let mut scan = self.begin_rescan(i);
+        self.walk(&mut scan, &cells[..len]);
+        self.finish_scan(&mut scan)
     }
 
-    /// [`Self::rescan`] with `i`'s neighbourhood given.
-    #[must_use]
-    fn rescan_in(&mut self, i: usize, (cells, len): cells::CellSet) -> bool {
+    /// A scan for `i`'s next collision from scratch: its prediction is cleared.
+    fn begin_rescan(&mut self, i: usize) -> Scan {
         if self.grid.is_single_cell() {
             // No crossing puts it back into the box: it is put back at every prediction, and
             // strays less than a quarter box outside until the next.
@@ -926,7 +977,7 @@ impl<const D: usize> Simulation<D> {
         let p = &mut self.predictions[i];
         p.collision_time = f64::INFINITY;
         p.partner = i as u32;
-        self.scan_cells(i, &cells[..len])
+        self.begin_scan(i)
     }
 
     fn file(&mut self, i: usize) {
