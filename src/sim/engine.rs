@@ -1017,12 +1017,17 @@ impl<const D: usize> Simulation<D> {
             (false, c) if c as usize + 1 == self.grid.cells_per_side => self.box_len,
             (false, _) => lower,
         };
+        // The new layer is walked first, so that its members' bodies arrive while the particle
+        // changes cells; the move touches neither the layer's lists (two cells from the old
+        // one, with four cells or more per side) nor anything the walk reads.
+        let (cells, len) = self.grid.new_layer(&coord, axis, forward);
+        let mut scan = self.begin_scan(i);
+        self.walk(&mut scan, &cells[..len]);
         self.grid.remove(i);
         self.grid.insert(i, coord);
-        // Most crossings find nobody new: the bucket is asked for before the scan.
+        // Most crossings find nobody new: the bucket is asked for before the timing.
         let crossing = self.crossing_and_prefetch_bucket(i);
-        let (cells, len) = self.grid.new_layer(&coord, axis, forward);
-        let found = self.scan_cells(i, &cells[..len]);
+        let found = self.finish_scan(&mut scan);
         self.file_with(i, crossing);
         if found {
             self.remember_partner_count(i);
