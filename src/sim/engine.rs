@@ -605,15 +605,17 @@ impl<const D: usize> Simulation<D> {
                 Ok(())
             }
         };
-        self.prefetch_next_heads();
+        self.prefetch_for_next_event();
         done
     }
 
     /// Asks for the cell heads that the next event reads first, the start of its chain of
-    /// misses (heads, then the members' bodies). The runners-up asked for at this event's start
-    /// most often include that event, so its prediction and cell are in cache by now.
+    /// misses (heads, then the members' bodies), and for a collision the partner's prediction
+    /// and body, which its staleness check reads first. The runners-up asked for at this
+    /// event's start most often include that event, so its prediction and cell are in cache by
+    /// now.
     #[inline(always)]
-    fn prefetch_next_heads(&self) {
+    fn prefetch_for_next_event(&self) {
         let (t, n) = self.queue.peek();
         if t == f64::INFINITY || self.grid.is_single_cell() {
             return;
@@ -626,6 +628,9 @@ impl<const D: usize> Simulation<D> {
             self.grid
                 .prefetch_heads(&self.grid.new_layer(&destination, axis, forward));
         } else {
+            let partner = self.predictions[n].partner as usize;
+            prefetch(&self.predictions[partner]);
+            self.prefetch_body(partner);
             self.grid.prefetch_heads(&self.grid.neighbourhood(coord));
         }
     }
