@@ -47,7 +47,8 @@ struct Scan {
 }
 
 impl Scan {
-    /// Candidates timed at once at most: enough for a neighbourhood at the densities simulated.
+    /// Candidates timed at once at most, more in chunks of this many (a 3D neighbourhood holds
+    /// 16 on average at φ = 0.3).
     const CHUNK: usize = 64;
 }
 
@@ -942,9 +943,11 @@ impl<const D: usize> Simulation<D> {
         self.grid.prefetch_heads(&(cells_j, len_j));
         self.queue.prefetch_bucket_of(j);
         let (cells_i, len_i) = self.grid.neighbourhood(&self.grid.coord[i]);
-        let mut scan_i = self.begin_rescan(i);
+        self.clear_prediction(i);
+        let mut scan_i = self.begin_scan(i);
         self.walk(&mut scan_i, &cells_i[..len_i]);
-        let mut scan_j = self.begin_rescan(j);
+        self.clear_prediction(j);
+        let mut scan_j = self.begin_scan(j);
         self.walk(&mut scan_j, &cells_j[..len_j]);
         let found_i = self.finish_scan(&mut scan_i);
         self.queue.prefetch_bucket_list_of(j);
@@ -965,13 +968,12 @@ impl<const D: usize> Simulation<D> {
     #[must_use]
     fn rescan(&mut self, i: usize) -> bool {
         let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
-        let mut scan = self.begin_rescan(i);
-        self.walk(&mut scan, &cells[..len]);
-        self.finish_scan(&mut scan)
+        self.clear_prediction(i);
+        self.scan_cells(i, &cells[..len])
     }
 
-    /// A scan for `i`'s next collision from scratch: its prediction is cleared.
-    fn begin_rescan(&mut self, i: usize) -> Scan {
+    /// Readies `i` for a prediction from scratch: no collision predicted.
+    fn clear_prediction(&mut self, i: usize) {
         if self.grid.is_single_cell() {
             // No crossing puts it back into the box: it is put back at every prediction, and
             // strays less than a quarter box outside until the next.
@@ -982,7 +984,6 @@ impl<const D: usize> Simulation<D> {
         let p = &mut self.predictions[i];
         p.collision_time = f64::INFINITY;
         p.partner = i as u32;
-        self.begin_scan(i)
     }
 
     fn file(&mut self, i: usize) {
