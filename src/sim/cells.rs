@@ -647,8 +647,8 @@ mod tests {
         assert!(grid.is_consistent(3, &[false; 3]));
     }
 
-    /// A cell crowded past what its count can say (small spheres in a cell sized for a large
-    /// one) is recounted as it empties, so that the count is exact again below the cap.
+    /// A walk by cursors visits a cell's members in list order, reading a link only where a
+    /// member may follow, and runs a saturated cell to its end.
     #[test]
     fn a_cursor_walks_every_member_without_reading_the_last_link() {
         let crowd = COUNT_SATURATED as usize + 3;
@@ -682,6 +682,8 @@ mod tests {
         }
     }
 
+    /// A cell crowded past what its count can say (small spheres in a cell sized for a large
+    /// one) is recounted as it empties, so that the count is exact again below the cap.
     #[test]
     fn a_crowded_cell_is_counted_again_as_it_empties() {
         let crowd = COUNT_SATURATED as usize + 3;
