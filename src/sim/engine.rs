@@ -585,6 +585,7 @@ impl<const D: usize> Simulation<D> {
             prefetch(&self.grid.next[n]);
             self.queue.prefetch_entry(n);
         }
+        self.queue.look_ahead();
         let p = self.predictions[i];
         // The event is a collision at its predicted time, else a crossing (a crossing due at
         // the very instant of the collision is timed again after it).
@@ -606,6 +607,9 @@ impl<const D: usize> Simulation<D> {
                 Ok(())
             }
         };
+        // Twice per event: the walk must outpace the calendar's turn, about one listed event
+        // per event, or it never gets ahead.
+        self.queue.look_ahead();
         self.prefetch_for_next_event();
         done
     }

@@ -26,6 +26,8 @@ const BUCKETS_PER_PARTICLE: usize = 1;
 /// Bucket width in units of the mean spacing of the events near the front of the queue:
 /// about this many events per bucket there.
 const EVENTS_PER_BUCKET: f64 = 2.0;
+/// How far ahead of the current bucket [`EventQueue::look_ahead`] walks the lists at most.
+const LOOK_AHEAD_BUCKETS: u64 = 16;
 
 /// A particle's event and its place in the queue, together in 16 bytes (never across two
 /// cache lines): filing and unfiling one touches one line for it.
@@ -53,6 +55,16 @@ pub struct EventQueue {
     current: u64,
     /// Events in bucket lists (not counting the heap or the overflow).
     in_buckets: usize,
+    /// Where [`EventQueue::look_ahead`] stands: a particle in the list of bucket index
+    /// `ahead_index`, or [`NIL`] when that list is done. Only a hint: nothing else reads it.
+    #[serde(skip, default = "nil")]
+    ahead: u32,
+    #[serde(skip)]
+    ahead_index: u64,
+}
+
+fn nil() -> u32 {
+    NIL
 }
 
 impl Default for EventQueue {
@@ -106,6 +118,8 @@ impl EventQueue {
                 0
             },
             in_buckets: 0,
+            ahead: NIL,
+            ahead_index: 0,
         };
         for i in 0..n {
             queue.file(i);
@@ -153,6 +167,38 @@ impl EventQueue {
                     (second != NIL).then_some(second as usize),
                 ]
             }
+        }
+    }
+
+    /// Walks the lists of the coming buckets one entry further, asking for it, so that the
+    /// calendar's turn into those buckets finds their entries in cache. A list runs from the
+    /// last event filed to the first: its tail was filed long ago and is cold, and each entry
+    /// names the next, so turning into a bucket was a chain of misses. One step per call, each
+    /// reading the entry asked for by the call before, keeps this walk's own misses hidden.
+    #[inline(always)]
+    pub fn look_ahead(&mut self) {
+        let mut k = self.ahead;
+        if k != NIL {
+            let entry = &self.entries[k as usize];
+            // Refiled since, its link leads into another list or nowhere.
+            k = if entry.place == IN_BUCKET && self.index_of(entry.time) == self.ahead_index {
+                entry.next
+            } else {
+                NIL
+            };
+        }
+        let last = self.current.saturating_add(LOOK_AHEAD_BUCKETS);
+        while k == NIL {
+            let index = self.ahead_index.max(self.current);
+            if index >= last {
+                break;
+            }
+            self.ahead_index = index + 1;
+            k = self.bucket_head[self.bucket_of(self.ahead_index)];
+        }
+        self.ahead = k;
+        if k != NIL {
+            self.prefetch_entry(k as usize);
         }
     }
 
@@ -347,26 +393,6 @@ impl EventQueue {
                 self.heap_push(k as usize, self.entries[k as usize].time);
                 k = next;
             }
-            self.prefetch_next_buckets();
-        }
-    }
-
-    /// Asks for the entries that the walks of the next two buckets read first: a bucket's list
-    /// is a chain of cache misses. The next bucket's first entry was asked for one bucket
-    /// before (or was filed since, and is in cache), so its second can be found now; of the
-    /// bucket after, the first.
-    #[inline(always)]
-    fn prefetch_next_buckets(&self) {
-        let next = self.bucket_head[self.bucket_ahead(1)];
-        if next != NIL {
-            let second = self.entries[next as usize].next;
-            if second != NIL {
-                self.prefetch_entry(second as usize);
-            }
-        }
-        let after = self.bucket_head[self.bucket_ahead(2)];
-        if after != NIL {
-            self.prefetch_entry(after as usize);
         }
     }
 
@@ -559,6 +585,8 @@ mod tests {
                 };
                 queue.update(i, times[i]);
                 assert_eq!(queue.time_of(i), times[i]);
+                // Its walk must survive lists changing under it.
+                queue.look_ahead();
             }
             if step % 1000 == 0 {
                 assert!(queue.is_consistent(times.len()));
