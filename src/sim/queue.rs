@@ -630,10 +630,14 @@ mod tests {
         queue.update(0, now + 1e8);
         queue.update(1, now + 2e8);
         queue.update(2, now + 3e8);
+        // The look-ahead's bucket indices saturate with the calendar's.
+        queue.look_ahead();
         assert_eq!(queue.peek(), (now + 1e8, 0));
         queue.update(0, f64::INFINITY);
+        queue.look_ahead();
         assert_eq!(queue.peek(), (now + 2e8, 1));
         queue.update(1, f64::INFINITY);
+        queue.look_ahead();
         assert_eq!(queue.peek(), (now + 3e8, 2));
         assert!(queue.is_consistent(3));
     }
