@@ -28,6 +28,10 @@ const BUCKETS_PER_PARTICLE: usize = 1;
 const EVENTS_PER_BUCKET: f64 = 2.0;
 /// How far ahead of the current bucket [`EventQueue::look_ahead`] walks the lists at most.
 const LOOK_AHEAD_BUCKETS: u64 = 16;
+/// Below this many particles (1 MB of entries) the entries stay in the private caches and
+/// [`EventQueue::look_ahead`] is only work: without this, 3D N = 4000 ran at 0.876 against
+/// 1.124 and N = 32,000 at 0.977 against 1.023 (rotated rounds), where N = 10⁵ gained.
+const LOOK_AHEAD_MIN_PARTICLES: usize = 1 << 16;
 
 /// A particle's event and its place in the queue, together in 16 bytes (never across two
 /// cache lines): filing and unfiling one touches one line for it.
@@ -177,6 +181,9 @@ impl EventQueue {
     /// reading the entry asked for by the call before, keeps this walk's own misses hidden.
     #[inline(always)]
     pub fn look_ahead(&mut self) {
+        if self.entries.len() < LOOK_AHEAD_MIN_PARTICLES {
+            return;
+        }
         let mut k = self.ahead;
         if k != NIL {
             let entry = &self.entries[k as usize];
@@ -585,8 +592,6 @@ mod tests {
                 };
                 queue.update(i, times[i]);
                 assert_eq!(queue.time_of(i), times[i]);
-                // Its walk must survive lists changing under it.
-                queue.look_ahead();
             }
             if step % 1000 == 0 {
                 assert!(queue.is_consistent(times.len()));
@@ -626,11 +631,15 @@ mod tests {
     #[test]
     fn far_events_behind_a_tiny_width_are_still_delivered() {
         let now = 2.7e7;
-        let mut queue = EventQueue::new([now, now + 1e-300, f64::INFINITY].into_iter());
+        // Padded with particles that never have an event, up to the size at which the
+        // look-ahead runs: its bucket indices saturate with the calendar's.
+        let n = LOOK_AHEAD_MIN_PARTICLES;
+        let mut times = vec![f64::INFINITY; n];
+        times[..2].copy_from_slice(&[now, now + 1e-300]);
+        let mut queue = EventQueue::new(times.into_iter());
         queue.update(0, now + 1e8);
         queue.update(1, now + 2e8);
         queue.update(2, now + 3e8);
-        // The look-ahead's bucket indices saturate with the calendar's.
         queue.look_ahead();
         assert_eq!(queue.peek(), (now + 1e8, 0));
         queue.update(0, f64::INFINITY);
@@ -639,7 +648,43 @@ mod tests {
         queue.update(1, f64::INFINITY);
         queue.look_ahead();
         assert_eq!(queue.peek(), (now + 3e8, 2));
-        assert!(queue.is_consistent(3));
+        assert!(queue.is_consistent(n));
+    }
+
+    /// The look-ahead at a size where it runs, its lists changing under it as the engine
+    /// changes them: the queue must pop in time order as without it (the reference is a sorted
+    /// set of (time, particle); the times are never negative, so their bits sort like them).
+    #[test]
+    fn the_look_ahead_leaves_the_order_alone_as_lists_change() {
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(13);
+        let n = LOOK_AHEAD_MIN_PARTICLES;
+        let mut times: Vec<f64> = (0..n).map(|_| rng.random::<f64>()).collect();
+        let mut queue = EventQueue::new(times.iter().copied());
+        let mut order: std::collections::BTreeSet<(u64, usize)> = times
+            .iter()
+            .enumerate()
+            .map(|(i, t)| (t.to_bits(), i))
+            .collect();
+        let mut walked = 0;
+        for _ in 0..200_000 {
+            let (t, p) = queue.peek();
+            assert_eq!((t.to_bits(), p), *order.first().unwrap());
+            // The popped particle and a random other one (a collision partner) get new times.
+            for i in [p, rng.random_range(0..n)] {
+                order.remove(&(times[i].to_bits(), i));
+                times[i] = t + rng.random::<f64>();
+                order.insert((times[i].to_bits(), i));
+                queue.update(i, times[i]);
+                queue.look_ahead();
+                walked += (queue.ahead != NIL) as usize;
+            }
+        }
+        // It did walk lists, most of the time.
+        assert!(
+            walked > 200_000,
+            "the look-ahead stood on a list {walked} times in 400,000"
+        );
+        assert!(queue.is_consistent(n));
     }
 
     #[test]
