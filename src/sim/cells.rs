@@ -359,7 +359,7 @@ impl<const D: usize> Grid<D> {
     /// Asks for the head of the cell at `coord`.
     #[inline(always)]
     pub fn prefetch_head(&self, coord: &[u32; D]) {
-        super::prefetch(&self.head[self.index(coord)]);
+        super::prefetch(&self.head, self.index(coord));
     }
 
     /// Asks for the heads of a neighbourhood or a new layer (of [`Self::neighbourhood`] or
@@ -373,7 +373,7 @@ impl<const D: usize> Grid<D> {
     #[inline(always)]
     pub fn prefetch_heads(&self, (cells, len): &CellSet) {
         for &k in corners(*len) {
-            super::prefetch(&self.head[cells[k] as usize]);
+            super::prefetch(&self.head, cells[k] as usize);
         }
     }
 

@@ -17,9 +17,9 @@ use super::collide::{
 };
 use super::config::SimConfig;
 use super::init::{self, Placement};
-use super::prefetch;
 use super::queue::EventQueue;
 use super::vector::{Vector, add_scaled, dot, minimum_image, norm2, sub};
+use super::{prefetch, prefetch_address};
 use crate::snapshot::Snapshot;
 
 /// Position, velocity, own clock and size: everything the pair prediction reads of a
@@ -580,9 +580,9 @@ impl<const D: usize> Simulation<D> {
         // only this event, and the next bucket's list is in no order).
         for n in self.queue.runners_up().into_iter().flatten() {
             self.prefetch_body(n);
-            prefetch(&self.predictions[n]);
-            prefetch(&self.grid.coord[n]);
-            prefetch(&self.grid.next[n]);
+            prefetch(&self.predictions, n);
+            prefetch(&self.grid.coord, n);
+            prefetch(&self.grid.next, n);
             self.queue.prefetch_entry(n);
         }
         self.queue.look_ahead();
@@ -597,7 +597,7 @@ impl<const D: usize> Simulation<D> {
             // Asked for before the staleness check, so that these misses overlap the check's
             // read of the partner's prediction.
             self.prefetch_body(j);
-            prefetch(&self.grid.coord[j]);
+            prefetch(&self.grid.coord, j);
             self.queue.prefetch_entry(j);
             if self.alive[j] && self.predictions[j].count == p.partner_count {
                 self.collide(i, j)
@@ -634,7 +634,7 @@ impl<const D: usize> Simulation<D> {
                 .prefetch_heads(&self.grid.new_layer(&destination, axis, forward));
         } else {
             let partner = self.predictions[n].partner as usize;
-            prefetch(&self.predictions[partner]);
+            prefetch(&self.predictions, partner);
             self.prefetch_body(partner);
             self.grid.prefetch_heads(&self.grid.neighbourhood(coord));
         }
@@ -654,10 +654,11 @@ impl<const D: usize> Simulation<D> {
     /// (the binary's allocator aligns large arrays to lines); others may reach into the next.
     #[inline(always)]
     fn prefetch_body(&self, k: usize) {
-        let body = &self.bodies[k];
-        prefetch(body);
-        if 64 % std::mem::size_of::<Body<D>>() != 0 {
-            prefetch(&body.diameter);
+        let size = std::mem::size_of::<Body<D>>();
+        let body = self.bodies.as_ptr().wrapping_add(k).cast::<u8>();
+        prefetch_address(body);
+        if 64 % size != 0 {
+            prefetch_address(body.wrapping_add(size - 1));
         }
     }
 
@@ -834,7 +835,7 @@ impl<const D: usize> Simulation<D> {
         for &k in &candidates[..n_close] {
             // The partner's collision count is read after the scan if it found someone new: ask
             // for it now.
-            prefetch(&self.predictions[k as usize].count);
+            prefetch(&self.predictions, k as usize);
             let t = self.pair_time(i, k as usize, scan.best);
             if t < scan.best {
                 scan.best = t;

@@ -16,18 +16,25 @@ pub use engine::{Counters, Particle, SimError, Simulation};
 
 use crate::snapshot::Snapshot;
 
-/// Asks for the cache line holding `value` without waiting for it.
+/// Asks for the cache line holding `items[index]` without waiting for it. The index is not
+/// checked: a prefetch is a hint that never faults, so an index out of range would only fetch
+/// a line nobody reads, while a check costs two instructions at each of the dozens of
+/// prefetches an event asks for.
 #[inline(always)]
-pub(crate) fn prefetch<T>(value: &T) {
+pub(crate) fn prefetch<T>(items: &[T], index: usize) {
+    prefetch_address(items.as_ptr().wrapping_add(index).cast());
+}
+
+/// Asks for the cache line holding `address` without waiting for it.
+#[inline(always)]
+pub(crate) fn prefetch_address(address: *const u8) {
     #[cfg(target_arch = "x86_64")]
     // SAFETY: a prefetch is only a hint; it never faults, whatever the address.
     unsafe {
-        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(
-            (value as *const T).cast(),
-        );
+        std::arch::x86_64::_mm_prefetch::<{ std::arch::x86_64::_MM_HINT_T0 }>(address.cast());
     }
     #[cfg(not(target_arch = "x86_64"))]
-    let _ = value;
+    let _ = address;
 }
 
 /// A simulation of any dimension.

@@ -212,14 +212,14 @@ impl EventQueue {
     /// Asks for `particle`'s entry, which its next update will touch.
     #[inline(always)]
     pub fn prefetch_entry(&self, particle: usize) {
-        super::prefetch(&self.entries[particle]);
+        super::prefetch(&self.entries, particle);
     }
 
     /// Asks for the head of the calendar bucket that an event at `time` would go to (a
     /// meaningless one, harmless, if it goes to the heap or the overflow).
     #[inline(always)]
     pub fn prefetch_bucket(&self, time: f64) {
-        super::prefetch(&self.bucket_head[self.bucket_at(time)]);
+        super::prefetch(&self.bucket_head, self.bucket_at(time));
     }
 
     /// Asks for what taking `particle` out of its bucket will read first, its bucket's head
@@ -227,7 +227,7 @@ impl EventQueue {
     #[inline(always)]
     pub fn prefetch_bucket_of(&self, particle: usize) {
         if let Some(b) = self.bucket_holding(particle) {
-            super::prefetch(&self.bucket_head[b]);
+            super::prefetch(&self.bucket_head, b);
         }
     }
 
