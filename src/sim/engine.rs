@@ -68,6 +68,14 @@ struct Prediction {
     crossing: u8,
 }
 
+/// Below this many particles the engine asks for no cache lines ahead. At 3D N = 4000 (570 kB
+/// of arrays, about the second-level cache) everything is in cache and the prefetches, dozens
+/// per event, are only work: 5.2% of the instructions, and 1.024 against 0.976 without them
+/// (6/6 rotated rounds). At N = 32,000 (4.5 MB, in the last level) they pay: 1.025 against
+/// 0.975 with them (an earlier version of the switch, set to skip them there). No size between
+/// was timed.
+const PREFETCH_MIN_PARTICLES: usize = 8192;
+
 const NO_PREDICTION: Prediction = Prediction {
     collision_time: f64::INFINITY,
     last_collision: f64::NEG_INFINITY,
@@ -574,17 +582,7 @@ impl<const D: usize> Simulation<D> {
         }
         self.time = t;
         self.counters.events += 1;
-        // Ask now for what the next event will read first, so that its misses overlap this
-        // event's work: for the likeliest particles, which are right for 89% of the events at
-        // 3D φ = 0.1, where the one likeliest was right for 75% (the heap then often holds
-        // only this event, and the next bucket's list is in no order).
-        for n in self.queue.runners_up().into_iter().flatten() {
-            self.prefetch_body(n);
-            prefetch(&self.predictions, n);
-            prefetch(&self.grid.coord, n);
-            prefetch(&self.grid.next, n);
-            self.queue.prefetch_entry(n);
-        }
+        self.prefetch_likeliest_next();
         self.queue.look_ahead();
         let p = self.predictions[i];
         // The event is a collision at its predicted time, else a crossing (a crossing due at
@@ -596,9 +594,11 @@ impl<const D: usize> Simulation<D> {
             let j = p.partner as usize;
             // Asked for before the staleness check, so that these misses overlap the check's
             // read of the partner's prediction.
-            self.prefetch_body(j);
-            prefetch(&self.grid.coord, j);
-            self.queue.prefetch_entry(j);
+            if self.prefetches() {
+                self.prefetch_body(j);
+                prefetch(&self.grid.coord, j);
+                self.queue.prefetch_entry(j);
+            }
             if self.alive[j] && self.predictions[j].count == p.partner_count {
                 self.collide(i, j)
             } else {
@@ -614,6 +614,30 @@ impl<const D: usize> Simulation<D> {
         done
     }
 
+    /// Whether asking for cache lines ahead pays (see [`PREFETCH_MIN_PARTICLES`]).
+    #[inline(always)]
+    fn prefetches(&self) -> bool {
+        self.bodies.len() >= PREFETCH_MIN_PARTICLES
+    }
+
+    /// Asks now for what the next event will read first, so that its misses overlap this
+    /// event's work: for the likeliest particles, which are right for 89% of the events at 3D
+    /// φ = 0.1, where the one likeliest was right for 75% (the heap then often holds only this
+    /// event, and the next bucket's list is in no order).
+    #[inline(always)]
+    fn prefetch_likeliest_next(&self) {
+        if !self.prefetches() {
+            return;
+        }
+        for n in self.queue.runners_up().into_iter().flatten() {
+            self.prefetch_body(n);
+            prefetch(&self.predictions, n);
+            prefetch(&self.grid.coord, n);
+            prefetch(&self.grid.next, n);
+            self.queue.prefetch_entry(n);
+        }
+    }
+
     /// Asks for the cell heads that the next event reads first, the start of its chain of
     /// misses (heads, then the members' bodies), and for a collision the partner's prediction
     /// and body, which its staleness check reads first. The runners-up asked for at this
@@ -622,7 +646,7 @@ impl<const D: usize> Simulation<D> {
     #[inline(always)]
     fn prefetch_for_next_event(&self) {
         let (t, n) = self.queue.peek();
-        if t == f64::INFINITY || self.grid.is_single_cell() {
+        if t == f64::INFINITY || self.grid.is_single_cell() || !self.prefetches() {
             return;
         }
         let coord = &self.grid.coord[n];
@@ -945,8 +969,10 @@ impl<const D: usize> Simulation<D> {
     /// the list's first entry after `i`'s timing; the partners' collision counts are read last.
     fn predict_pair(&mut self, i: usize, j: usize) {
         let (cells_j, len_j) = self.grid.neighbourhood(&self.grid.coord[j]);
-        self.grid.prefetch_heads(&(cells_j, len_j));
-        self.queue.prefetch_bucket_of(j);
+        if self.prefetches() {
+            self.grid.prefetch_heads(&(cells_j, len_j));
+            self.queue.prefetch_bucket_of(j);
+        }
         let (cells_i, len_i) = self.grid.neighbourhood(&self.grid.coord[i]);
         self.clear_prediction(i);
         let mut scan_i = self.begin_scan(i);
@@ -955,7 +981,9 @@ impl<const D: usize> Simulation<D> {
         let mut scan_j = self.begin_scan(j);
         self.walk(&mut scan_j, &cells_j[..len_j]);
         let found_i = self.finish_scan(&mut scan_i);
-        self.queue.prefetch_bucket_list_of(j);
+        if self.prefetches() {
+            self.queue.prefetch_bucket_list_of(j);
+        }
         let crossing = self.crossing_and_prefetch_bucket(i);
         let found_j = self.finish_scan(&mut scan_j);
         let crossing_j = self.crossing_and_prefetch_bucket(j);
@@ -1000,8 +1028,10 @@ impl<const D: usize> Simulation<D> {
     #[inline(always)]
     fn crossing_and_prefetch_bucket(&self, i: usize) -> (f64, u8) {
         let crossing = self.crossing(i);
-        self.queue
-            .prefetch_bucket(crossing.0.min(self.predictions[i].collision_time));
+        if self.prefetches() {
+            self.queue
+                .prefetch_bucket(crossing.0.min(self.predictions[i].collision_time));
+        }
         crossing
     }
 
