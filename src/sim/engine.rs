@@ -18,7 +18,9 @@ use super::collide::{
 use super::config::SimConfig;
 use super::init::{self, Placement};
 use super::queue::EventQueue;
-use super::vector::{Vector, add_scaled, dot, minimum_image, norm2, sub};
+use super::vector::{
+    Vector, add_scaled, dot, minimum_image, minimum_image_unpredictable, norm2, sub,
+};
 use super::{prefetch, prefetch_address};
 use crate::snapshot::Snapshot;
 
@@ -697,14 +699,11 @@ impl<const D: usize> Simulation<D> {
     /// r_k − r_i at the current time, nearest image.
     #[inline(always)]
     fn separation_now(&self, i: usize, k: usize) -> Vector<D> {
-        self.separation_from(&self.unwrapped_position_now(i), k)
-    }
-
-    /// r_k − r at the current time, nearest image, for `r` an unwrapped position now: the scan
-    /// computes `r` once for all of a particle's neighbours.
-    #[inline(always)]
-    fn separation_from(&self, r: &Vector<D>, k: usize) -> Vector<D> {
-        minimum_image(sub(&self.unwrapped_position_now(k), r), self.box_len)
+        let between = sub(
+            &self.unwrapped_position_now(k),
+            &self.unwrapped_position_now(i),
+        );
+        minimum_image(between, self.box_len)
     }
 
     #[inline(always)]
@@ -887,8 +886,8 @@ impl<const D: usize> Simulation<D> {
     /// to the front of `candidates`, in place (the write never passes the read, and a second
     /// array would be zeroed at every scan), and returns how many. Only where `i`'s
     /// neighbourhood reaches across the box's edge (`WRAPS`, see [`Grid::wraps_around`]) can
-    /// a separation need its nearest image; elsewhere the shift would be zero, and the filter
-    /// is spared it.
+    /// a separation need its nearest image (found without branches: which of them wrap is a
+    /// coin toss); elsewhere the shift would be zero, and the filter is spared it.
     #[inline(always)]
     fn filter<const WRAPS: bool>(&self, i: usize, horizon: f64, candidates: &mut [u32]) -> usize {
         let bi = &self.bodies[i];
@@ -898,7 +897,10 @@ impl<const D: usize> Simulation<D> {
             let k = candidates[read];
             let bk = &self.bodies[k as usize];
             let dr = if WRAPS {
-                self.separation_from(&ri, k as usize)
+                minimum_image_unpredictable(
+                    sub(&self.unwrapped_position_now(k as usize), &ri),
+                    self.box_len,
+                )
             } else {
                 sub(&self.unwrapped_position_now(k as usize), &ri)
             };

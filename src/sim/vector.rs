@@ -1,6 +1,8 @@
 //! Arithmetic on `[f64; D]`, the engine's vector type. Plain arrays keep the core free of any
 //! linear-algebra dependency and let the compiler unroll every loop for the dimension at hand.
 
+use std::hint::select_unpredictable;
+
 pub type Vector<const D: usize> = [f64; D];
 
 #[inline(always)]
@@ -39,6 +41,22 @@ pub fn minimum_image<const D: usize>(mut d: Vector<D>, box_len: f64) -> Vector<D
         } else if *x < -half {
             *x += box_len;
         }
+    }
+    d
+}
+
+/// [`minimum_image`] without branches, for the separations of a scan that reaches across the
+/// box's edge, where which of them wrap is a coin toss. Only there: in every use it cost 1.7%
+/// more instructions at 3D N = 4000 and 2D lost 2% (1/6 rotated rounds), where separations
+/// seldom wrap and the branches are foreseen.
+#[inline(always)]
+pub fn minimum_image_unpredictable<const D: usize>(mut d: Vector<D>, box_len: f64) -> Vector<D> {
+    let half = 0.5 * box_len;
+    for x in d.iter_mut() {
+        // x − 0 is x, bit for bit, and x − (0 − L) is x + L: the same numbers as the branches.
+        let shift = select_unpredictable(*x > half, box_len, 0.0)
+            - select_unpredictable(*x < -half, box_len, 0.0);
+        *x -= shift;
     }
     d
 }
