@@ -161,6 +161,12 @@ pub struct Simulation<const D: usize> {
     queue: EventQueue,
     n_alive: usize,
     max_diameter: f64,
+    /// Whether every sphere has the diameter `max_diameter`, for good: a gas that started so
+    /// (aggregation's merges make them differ). The filter then takes the contact distance as
+    /// it is, 0.5 (σ + σ) = σ bit for bit, and reads no neighbour's diameter. Older checkpoints
+    /// lack it and run without this.
+    #[serde(default)]
+    equal_diameters: bool,
     /// Live particles when the grid was last sized: regrid when half of them are gone.
     n_at_regrid: usize,
     counters: Counters,
@@ -268,6 +274,8 @@ impl<const D: usize> Simulation<D> {
         }
         let n = particles.len();
         let max_diameter = particles.iter().map(|p| p.diameter).fold(0.0, f64::max);
+        let equal_diameters =
+            rule != CollisionRule::Merge && particles.iter().all(|p| p.diameter == max_diameter);
         let mass = Masses::new(&particles, rule);
         // The input is consumed here, before the other arrays exist: at peak memory it and the
         // engine's arrays never coexist.
@@ -292,6 +300,7 @@ impl<const D: usize> Simulation<D> {
             queue: EventQueue::default(),
             n_alive: n,
             max_diameter,
+            equal_diameters,
             n_at_regrid: n,
             counters: Counters::default(),
             virial: 0.0,
@@ -326,6 +335,12 @@ impl<const D: usize> Simulation<D> {
         }
         if !self.mass.fits(n, self.rule) {
             return Err("the masses do not fit the particles or the collision rule".into());
+        }
+        if self.equal_diameters
+            && (self.rule == CollisionRule::Merge
+                || self.bodies.iter().any(|b| b.diameter != self.max_diameter))
+        {
+            return Err("the spheres are said to be equal but are not".into());
         }
         if self.alive.iter().filter(|&&a| a).count() != self.n_alive {
             return Err("the live-particle count does not match".into());
@@ -850,10 +865,14 @@ impl<const D: usize> Simulation<D> {
             return;
         }
         let horizon = scan.best - self.time;
-        let n_close = if self.grid.wraps_around(&self.grid.coord[i]) {
-            self.filter::<true>(i, horizon, candidates)
-        } else {
-            self.filter::<false>(i, horizon, candidates)
+        let n_close = match (
+            self.grid.wraps_around(&self.grid.coord[i]),
+            self.equal_diameters,
+        ) {
+            (true, true) => self.filter::<true, true>(i, horizon, candidates),
+            (true, false) => self.filter::<true, false>(i, horizon, candidates),
+            (false, true) => self.filter::<false, true>(i, horizon, candidates),
+            (false, false) => self.filter::<false, false>(i, horizon, candidates),
         };
         for &k in &candidates[..n_close] {
             // The partner's collision count is read after the scan if it found someone new: ask
@@ -889,7 +908,12 @@ impl<const D: usize> Simulation<D> {
     /// a separation need its nearest image (found without branches: which of them wrap is a
     /// coin toss); elsewhere the shift would be zero, and the filter is spared it.
     #[inline(always)]
-    fn filter<const WRAPS: bool>(&self, i: usize, horizon: f64, candidates: &mut [u32]) -> usize {
+    fn filter<const WRAPS: bool, const EQUAL_DIAMETERS: bool>(
+        &self,
+        i: usize,
+        horizon: f64,
+        candidates: &mut [u32],
+    ) -> usize {
         let bi = &self.bodies[i];
         let ri = self.unwrapped_position_now(i);
         let mut n_close = 0;
@@ -905,9 +929,13 @@ impl<const D: usize> Simulation<D> {
                 sub(&self.unwrapped_position_now(k as usize), &ri)
             };
             let dv = sub(&bk.vel, &bi.vel);
+            let contact = if EQUAL_DIAMETERS {
+                bi.diameter
+            } else {
+                0.5 * (bi.diameter + bk.diameter)
+            };
             candidates[n_close] = k;
-            n_close +=
-                may_touch_before(&dr, &dv, 0.5 * (bi.diameter + bk.diameter), horizon) as usize;
+            n_close += may_touch_before(&dr, &dv, contact, horizon) as usize;
         }
         n_close
     }
@@ -1506,5 +1534,38 @@ mod tests {
         assert!(sim.validate().is_ok());
         sim.rule = CollisionRule::Merge;
         assert!(sim.validate().is_err());
+    }
+
+    /// Only a gas whose spheres are all alike takes the filter's equal-sphere path, and a state
+    /// that claims it with unequal spheres is refused.
+    #[test]
+    fn only_a_gas_of_equal_spheres_is_marked_equal() {
+        use super::{CollapseGuard, CollisionRule, Particle, Simulation};
+        let gas = CollisionRule::Restitution {
+            e: 0.8,
+            guard: CollapseGuard::default(),
+        };
+        let particles = |diameter: fn(f64) -> f64| -> Vec<Particle<1>> {
+            (0..8)
+                .map(|k| Particle {
+                    pos: [2.5 * k as f64],
+                    vel: [(1.3 * k as f64).sin()],
+                    diameter: diameter(k as f64),
+                    mass: 1.0,
+                })
+                .collect()
+        };
+        let equal = || particles(|_| 1.0);
+        let unequal = particles(|k| 1.0 + 0.1 * k);
+        let build = |rule, particles| Simulation::from_particles(20.0, rule, particles).unwrap();
+        assert!(build(gas, equal()).equal_diameters);
+        assert!(!build(gas, unequal).equal_diameters);
+        assert!(!build(CollisionRule::Merge, equal()).equal_diameters);
+        let mut sim = build(gas, equal());
+        sim.bodies[3].diameter = 1.1;
+        assert_eq!(
+            sim.validate().unwrap_err(),
+            "the spheres are said to be equal but are not"
+        );
     }
 }
