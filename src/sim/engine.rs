@@ -70,12 +70,13 @@ struct Prediction {
     crossing: u8,
 }
 
-/// Below this many particles the engine asks for no cache lines ahead. At 3D N = 4000 (570 kB
-/// of arrays, about the second-level cache) everything is in cache and the prefetches, dozens
-/// per event, are only work: 5.2% of the instructions, and 1.024 against 0.976 without them
-/// (6/6 rotated rounds). At N = 32,000 (4.5 MB, in the last level) they pay: 1.025 against
-/// 0.975 with them (an earlier version of the switch, set to skip them there). No size between
-/// was timed.
+/// Below this many particles the engine asks for no cache lines ahead but a scan's candidates'
+/// bodies. At 3D N = 4000 (570 kB of arrays, about the second-level cache) everything is in
+/// cache and the other prefetches, dozens per event, are only work: 5.2% of the instructions,
+/// and 1.024 against 0.976 without them (6/6 rotated rounds). The bodies still arrive from the
+/// second level in time for the filter: without their prefetch too, 0.976 against 1.025 (0/6).
+/// At N = 32,000 (4.5 MB, in the last level) all of them pay: 1.025 against 0.975 with them.
+/// No size between was timed.
 const PREFETCH_MIN_PARTICLES: usize = 8192;
 
 const NO_PREDICTION: Prediction = Prediction {
@@ -163,9 +164,7 @@ pub struct Simulation<const D: usize> {
     max_diameter: f64,
     /// Whether every sphere has the diameter `max_diameter`, for good: a gas that started so
     /// (aggregation's merges make them differ). The filter then takes the contact distance as
-    /// it is, 0.5 (σ + σ) = σ bit for bit, and reads no neighbour's diameter. Older checkpoints
-    /// lack it and run without this.
-    #[serde(default)]
+    /// it is, 0.5 (σ + σ) = σ bit for bit, and reads no neighbour's diameter.
     equal_diameters: bool,
     /// Live particles when the grid was last sized: regrid when half of them are gone.
     n_at_regrid: usize,
