@@ -1501,27 +1501,34 @@ mod tests {
         assert!(items.capacity() < 8);
     }
 
+    /// A granular gas of restitution 0.8 with the default collapse guard.
+    fn gas() -> super::CollisionRule {
+        super::CollisionRule::Restitution {
+            e: 0.8,
+            guard: super::CollapseGuard::default(),
+        }
+    }
+
+    /// Eight particles in a row, 2.5 apart, the k-th with the given diameter and mass.
+    fn row(diameter: fn(f64) -> f64, mass: fn(f64) -> f64) -> Vec<super::Particle<1>> {
+        (0..8)
+            .map(|k| super::Particle {
+                pos: [2.5 * k as f64],
+                vel: [(1.3 * k as f64).sin()],
+                diameter: diameter(k as f64),
+                mass: mass(k as f64),
+            })
+            .collect()
+    }
+
     /// A gas of equal masses stores one mass; a gas of unequal ones, and aggregation, one per
     /// particle, and a state whose masses cannot be its own is refused.
     #[test]
     fn masses_are_stored_once_only_where_they_stay_equal() {
-        use super::{CollapseGuard, CollisionRule, Masses, Particle, Simulation};
-        let gas = CollisionRule::Restitution {
-            e: 0.8,
-            guard: CollapseGuard::default(),
-        };
-        let particles = |mass: fn(f64) -> f64| -> Vec<Particle<1>> {
-            (0..8)
-                .map(|k| Particle {
-                    pos: [2.5 * k as f64],
-                    vel: [(1.3 * k as f64).sin()],
-                    diameter: 1.0,
-                    mass: mass(k as f64),
-                })
-                .collect()
-        };
-        let equal = particles(|_| 2.0);
-        let unequal = particles(|k| 1.0 + k);
+        use super::{CollisionRule, Masses, Simulation};
+        let gas = gas();
+        let equal = row(|_| 1.0, |_| 2.0);
+        let unequal = row(|_| 1.0, |k| 1.0 + k);
         assert_eq!(Masses::new(&equal, gas), Masses::Equal(2.0));
         assert!(matches!(Masses::new(&unequal, gas), Masses::Each(m) if m.len() == 8));
         assert!(matches!(
@@ -1539,23 +1546,10 @@ mod tests {
     /// that claims it with unequal spheres is refused.
     #[test]
     fn only_a_gas_of_equal_spheres_is_marked_equal() {
-        use super::{CollapseGuard, CollisionRule, Particle, Simulation};
-        let gas = CollisionRule::Restitution {
-            e: 0.8,
-            guard: CollapseGuard::default(),
-        };
-        let particles = |diameter: fn(f64) -> f64| -> Vec<Particle<1>> {
-            (0..8)
-                .map(|k| Particle {
-                    pos: [2.5 * k as f64],
-                    vel: [(1.3 * k as f64).sin()],
-                    diameter: diameter(k as f64),
-                    mass: 1.0,
-                })
-                .collect()
-        };
-        let equal = || particles(|_| 1.0);
-        let unequal = particles(|k| 1.0 + 0.1 * k);
+        use super::{CollisionRule, Simulation};
+        let gas = gas();
+        let equal = || row(|_| 1.0, |_| 1.0);
+        let unequal = row(|k| 1.0 + 0.1 * k, |_| 1.0);
         let build = |rule, particles| Simulation::from_particles(20.0, rule, particles).unwrap();
         assert!(build(gas, equal()).equal_diameters);
         assert!(!build(gas, unequal).equal_diameters);
