@@ -274,7 +274,7 @@ impl<const D: usize> Simulation<D> {
         let n = particles.len();
         let max_diameter = particles.iter().map(|p| p.diameter).fold(0.0, f64::max);
         let equal_diameters =
-            rule != CollisionRule::Merge && particles.iter().all(|p| p.diameter == max_diameter);
+            Self::equal_for_good(rule, particles.iter().map(|p| p.diameter), max_diameter);
         let mass = Masses::new(&particles, rule);
         // The input is consumed here, before the other arrays exist: at peak memory it and the
         // engine's arrays never coexist.
@@ -325,6 +325,16 @@ impl<const D: usize> Simulation<D> {
         self.time
     }
 
+    /// Whether spheres of these diameters, the largest `max_diameter`, are all alike and stay
+    /// so under `rule` (see `equal_diameters`).
+    fn equal_for_good(
+        rule: CollisionRule,
+        mut diameters: impl Iterator<Item = f64>,
+        max_diameter: f64,
+    ) -> bool {
+        rule != CollisionRule::Merge && diameters.all(|d| d == max_diameter)
+    }
+
     /// Checks the internal invariants of a state read from outside (a checkpoint), so that a
     /// damaged one is refused instead of failing later.
     pub fn validate(&self) -> Result<(), String> {
@@ -335,10 +345,8 @@ impl<const D: usize> Simulation<D> {
         if !self.mass.fits(n, self.rule) {
             return Err("the masses do not fit the particles or the collision rule".into());
         }
-        if self.equal_diameters
-            && (self.rule == CollisionRule::Merge
-                || self.bodies.iter().any(|b| b.diameter != self.max_diameter))
-        {
+        let diameters = self.bodies.iter().map(|b| b.diameter);
+        if self.equal_diameters && !Self::equal_for_good(self.rule, diameters, self.max_diameter) {
             return Err("the spheres are said to be equal but are not".into());
         }
         if self.alive.iter().filter(|&&a| a).count() != self.n_alive {
