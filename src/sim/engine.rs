@@ -523,10 +523,12 @@ impl<const D: usize> Simulation<D> {
         Ok(false)
     }
 
-    /// Runs events until `count` more collisions have happened (or nothing is left to happen).
+    /// Runs events until `count` more collisions have happened, or none can: nothing is left
+    /// to happen, or a lone sphere is left (aggregation in 1D can get there), whose crossings
+    /// would go on for ever.
     pub fn advance_collisions(&mut self, count: u64) -> Result<(), SimError> {
         let target = self.counters.collisions + count;
-        while self.counters.collisions < target {
+        while self.counters.collisions < target && self.n_alive > 1 {
             self.maintain();
             let (next, i) = self.queue.peek();
             if next == f64::INFINITY {
@@ -1548,6 +1550,18 @@ mod tests {
         assert!(sim.validate().is_ok());
         sim.rule = CollisionRule::Merge;
         assert!(sim.validate().is_err());
+    }
+
+    /// Asked for more collisions than an aggregating gas can have, a run stops at the last
+    /// merge: the lone sphere left crosses cells for ever, and none of that is a collision.
+    #[test]
+    fn aggregation_asked_for_more_collisions_than_it_can_have_stops_at_one_sphere() {
+        use super::{CollisionRule, Simulation};
+        let row = row(|_| 1.0, |_| 1.0);
+        let mut sim = Simulation::from_particles(20.0, CollisionRule::Merge, row).unwrap();
+        sim.advance_collisions(100).unwrap();
+        assert_eq!(sim.n_alive(), 1);
+        assert_eq!(sim.counters().collisions, 7);
     }
 
     /// Only a gas whose spheres are all alike takes the filter's equal-sphere path, and a state

@@ -106,7 +106,8 @@ impl AnySimulation {
         each_dim!(self, s => s.validate())
     }
 
-    /// Runs events until `count` more collisions have happened (or nothing is left to happen).
+    /// Runs events until `count` more collisions have happened, or until none can: no event
+    /// is left, or a lone sphere.
     pub fn advance_collisions(&mut self, count: u64) -> Result<(), SimError> {
         each_dim!(self, s => s.advance_collisions(count))
     }
