@@ -524,8 +524,9 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Runs events until `count` more collisions have happened, or none can: nothing is left
-    /// to happen, or a lone sphere is left (aggregation in 1D can get there), whose crossings
-    /// would go on for ever.
+    /// to happen, or a lone sphere is left, whose crossings would go on for ever (aggregation
+    /// can end so: its finite-size limit, a sphere half the box across, stops a run only while
+    /// others are left).
     pub fn advance_collisions(&mut self, count: u64) -> Result<(), SimError> {
         let target = self.counters.collisions + count;
         while self.counters.collisions < target && self.n_alive > 1 {
