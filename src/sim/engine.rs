@@ -875,14 +875,16 @@ impl<const D: usize> Simulation<D> {
             return;
         }
         let horizon = scan.best - self.time;
+        let len = candidates.len();
+        let candidates = &mut scan.candidates;
         let n_close = match (
             self.grid.wraps_around(&self.grid.coord[i]),
             self.equal_diameters,
         ) {
-            (true, true) => self.filter::<true, true>(i, horizon, candidates),
-            (true, false) => self.filter::<true, false>(i, horizon, candidates),
-            (false, true) => self.filter::<false, true>(i, horizon, candidates),
-            (false, false) => self.filter::<false, false>(i, horizon, candidates),
+            (true, true) => self.filter_fastest::<true, true>(i, horizon, candidates, len),
+            (true, false) => self.filter_fastest::<true, false>(i, horizon, candidates, len),
+            (false, true) => self.filter_fastest::<false, true>(i, horizon, candidates, len),
+            (false, false) => self.filter_fastest::<false, false>(i, horizon, candidates, len),
         };
         for &k in &candidates[..n_close] {
             // The partner's collision count is read after the scan if it found someone new: ask
@@ -946,6 +948,127 @@ impl<const D: usize> Simulation<D> {
             };
             candidates[n_close] = k;
             n_close += may_touch_before(&dr, &dv, contact, horizon) as usize;
+        }
+        n_close
+    }
+
+    /// [`Self::filter`] over the first `len` of a chunk's candidates, in 3D four at a time in
+    /// AVX's four-lane vectors where the CPU has them. A 3D scan holds 16 candidates at φ = 0.3
+    /// (callgrind, 3D N = 4000: instructions −18.6%); a 1D or 2D scan only 3 or 4, so that
+    /// filling up the last group of four costs what the lanes save (1D +2.5%, 2D −0.1%).
+    #[inline(always)]
+    fn filter_fastest<const WRAPS: bool, const EQUAL_DIAMETERS: bool>(
+        &self,
+        i: usize,
+        horizon: f64,
+        candidates: &mut [u32; Scan::CHUNK],
+        len: usize,
+    ) -> usize {
+        #[cfg(target_arch = "x86_64")]
+        if D == 3 && std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX.
+            return unsafe {
+                self.filter_avx::<WRAPS, EQUAL_DIAMETERS>(i, horizon, candidates, len)
+            };
+        }
+        self.filter::<WRAPS, EQUAL_DIAMETERS>(i, horizon, &mut candidates[..len])
+    }
+
+    /// [`Self::filter`] four candidates at a time, the same arithmetic in the same order lane by
+    /// lane, so that it lets through the same candidates, bit for bit. A candidate's body is
+    /// read as pairs of its fields (two 16-byte loads per pair of candidates and two shuffles
+    /// turn four bodies into four-lane fields): no gathers. The indices are read one by one,
+    /// as the walk stored them (a wide read of narrow stores just made would wait for them to
+    /// reach the cache), and the last group is filled up with `i`, which the filter rejects
+    /// (its separation and relative velocity are zero, so it does not approach).
+    #[cfg(target_arch = "x86_64")]
+    #[target_feature(enable = "avx")]
+    fn filter_avx<const WRAPS: bool, const EQUAL_DIAMETERS: bool>(
+        &self,
+        i: usize,
+        horizon: f64,
+        candidates: &mut [u32; Scan::CHUNK],
+        len: usize,
+    ) -> usize {
+        use std::arch::x86_64::*;
+        const LANES: usize = 4;
+        const _: () = assert!(Scan::CHUNK % LANES == 0);
+        let padded = len.div_ceil(LANES) * LANES;
+        candidates[len..padded].fill(i as u32);
+        let bi = &self.bodies[i];
+        let ri = self.unwrapped_position_now(i);
+        let now = _mm256_set1_pd(self.time);
+        let half = 0.5 * self.box_len;
+        let (above, below, box_len) = (
+            _mm256_set1_pd(half),
+            _mm256_set1_pd(-half),
+            _mm256_set1_pd(self.box_len),
+        );
+        let (horizon, minus_two, zero) = (
+            _mm256_set1_pd(horizon),
+            _mm256_set1_pd(-2.0),
+            _mm256_setzero_pd(),
+        );
+        let own_diameter = _mm256_set1_pd(bi.diameter);
+        let base = self.bodies.as_ptr().cast::<f64>();
+        let words = std::mem::size_of::<Body<D>>() / 8;
+        let mut n_close = 0;
+        for group in (0..padded).step_by(LANES) {
+            let k: [usize; LANES] = std::array::from_fn(|l| candidates[group + l] as usize);
+            // Field f of the four bodies, f = 0..2D+2 (position, velocity, clock, diameter).
+            let mut field = [zero; 8];
+            for pair in 0..=D {
+                // SAFETY: every k is a particle's index, so each 16-byte read lies within its
+                // body: pair p holds words 2p and 2p + 1 < 2D + 2.
+                let (a, b) = unsafe {
+                    let at = |k: usize| _mm_loadu_pd(base.add(k * words + 2 * pair));
+                    (
+                        _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(at(k[0])), at(k[2])),
+                        _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(at(k[1])), at(k[3])),
+                    )
+                };
+                field[2 * pair] = _mm256_unpacklo_pd(a, b);
+                field[2 * pair + 1] = _mm256_unpackhi_pd(a, b);
+            }
+            let s = _mm256_sub_pd(now, field[2 * D]);
+            let (mut a, mut b, mut c) = (zero, zero, zero);
+            for axis in 0..D {
+                let position = _mm256_add_pd(field[axis], _mm256_mul_pd(s, field[D + axis]));
+                let mut dr = _mm256_sub_pd(position, _mm256_set1_pd(ri[axis]));
+                if WRAPS {
+                    let shift = _mm256_sub_pd(
+                        _mm256_and_pd(_mm256_cmp_pd::<_CMP_GT_OQ>(dr, above), box_len),
+                        _mm256_and_pd(_mm256_cmp_pd::<_CMP_LT_OQ>(dr, below), box_len),
+                    );
+                    dr = _mm256_sub_pd(dr, shift);
+                }
+                let dv = _mm256_sub_pd(field[D + axis], _mm256_set1_pd(bi.vel[axis]));
+                a = _mm256_add_pd(a, _mm256_mul_pd(dv, dv));
+                b = _mm256_add_pd(b, _mm256_mul_pd(dr, dv));
+                c = _mm256_add_pd(c, _mm256_mul_pd(dr, dr));
+            }
+            let contact = if EQUAL_DIAMETERS {
+                own_diameter
+            } else {
+                _mm256_mul_pd(
+                    _mm256_set1_pd(0.5),
+                    _mm256_add_pd(own_diameter, field[2 * D + 1]),
+                )
+            };
+            let c = _mm256_sub_pd(c, _mm256_mul_pd(contact, contact));
+            let approaching = _mm256_cmp_pd::<_CMP_LT_OQ>(b, zero);
+            let soon =
+                _mm256_cmp_pd::<_CMP_LT_OQ>(c, _mm256_mul_pd(_mm256_mul_pd(minus_two, b), horizon));
+            let meets = _mm256_cmp_pd::<_CMP_GT_OQ>(
+                _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(a, c)),
+                zero,
+            );
+            let close =
+                _mm256_movemask_pd(_mm256_and_pd(_mm256_and_pd(approaching, soon), meets)) as usize;
+            for (l, &k) in k.iter().enumerate() {
+                candidates[n_close] = k as u32;
+                n_close += (close >> l) & 1;
+            }
         }
         n_close
     }
@@ -1583,5 +1706,85 @@ mod tests {
             sim.validate().unwrap_err(),
             "the spheres are said to be equal but are not"
         );
+    }
+
+    /// The four-lane filter lets through exactly the candidates that the scalar one does, in
+    /// the same order, with and without the nearest image and equal spheres: a 3D gas and an aggregating system (unequal spheres) part way through their runs,
+    /// each particle's neighbours plus particles from across the box, in runs of every length up
+    /// to a chunk, against horizons from none to short.
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_four_lane_filter_lets_through_what_the_scalar_one_does() {
+        use super::{Scan, SimConfig, Simulation};
+        use crate::sim::{CollapseGuard, Model, SystemSize, VelocityDistribution};
+        fn compare(model: Model) -> usize {
+            const D: usize = 3;
+            let config = SimConfig::new(
+                model,
+                D,
+                0.3,
+                SystemSize::Particles(3000),
+                0.8,
+                CollapseGuard::default(),
+                7,
+                VelocityDistribution::Gaussian,
+            )
+            .unwrap();
+            let mut sim = Simulation::<D>::new(&config).unwrap();
+            sim.advance_collisions(1000).unwrap();
+            let n = sim.bodies.len();
+            let mut passed = 0;
+            for i in (0..n).step_by(5) {
+                let mut pool = Vec::new();
+                sim.for_each_neighbour(i, |k| pool.push(k as u32));
+                pool.extend(
+                    (1..40)
+                        .map(|s| ((i + s * 611) % n) as u32)
+                        .filter(|&k| k as usize != i),
+                );
+                let length = 1 + i % Scan::CHUNK;
+                for run in pool.chunks(length) {
+                    for horizon in [f64::INFINITY, 1.0, 0.05] {
+                        macro_rules! flavour {
+                            ($wraps:literal, $equal:literal) => {{
+                                let mut scalar = run.to_vec();
+                                let mut wide = [u32::MAX; Scan::CHUNK];
+                                wide[..run.len()].copy_from_slice(run);
+                                let n_scalar =
+                                    sim.filter::<$wraps, $equal>(i, horizon, &mut scalar);
+                                // SAFETY: the test runs only where the CPU has AVX.
+                                let n_wide = unsafe {
+                                    sim.filter_avx::<$wraps, $equal>(
+                                        i,
+                                        horizon,
+                                        &mut wide,
+                                        run.len(),
+                                    )
+                                };
+                                assert_eq!(
+                                    scalar[..n_scalar],
+                                    wide[..n_wide],
+                                    "particle {i}, horizon {horizon}"
+                                );
+                                passed += n_scalar;
+                            }};
+                        }
+                        flavour!(true, true);
+                        flavour!(true, false);
+                        flavour!(false, true);
+                        flavour!(false, false);
+                    }
+                }
+            }
+            passed
+        }
+        if !std::arch::is_x86_feature_detected!("avx") {
+            eprintln!("this CPU has no AVX: the four-lane filter never runs here");
+            return;
+        }
+        for model in [Model::Ggm, Model::Bam] {
+            // Some pairs must pass, or the comparison says nothing.
+            assert!(compare(model) > 100);
+        }
     }
 }
