@@ -44,7 +44,7 @@ struct Scan {
     i: usize,
     best: f64,
     partner: u32,
-    candidates: [u32; Scan::CHUNK],
+    candidates: [u32; Scan::ROOM],
     count: usize,
 }
 
@@ -52,6 +52,8 @@ impl Scan {
     /// Candidates timed at once at most, more in chunks of this many (a 3D neighbourhood holds
     /// 16 on average at φ = 0.3).
     const CHUNK: usize = 64;
+    /// A chunk and three more: room for [`Simulation::filter_avx`] to fill up its last group.
+    const ROOM: usize = Self::CHUNK + 3;
 }
 
 /// A particle's own event state, read at each of its events and at each of its partners'
@@ -810,7 +812,7 @@ impl<const D: usize> Simulation<D> {
             i,
             best: p.collision_time,
             partner: p.partner,
-            candidates: [0; Scan::CHUNK],
+            candidates: [0; Scan::ROOM],
             count: 0,
         }
     }
@@ -961,7 +963,7 @@ impl<const D: usize> Simulation<D> {
         &self,
         i: usize,
         horizon: f64,
-        candidates: &mut [u32; Scan::CHUNK],
+        candidates: &mut [u32; Scan::ROOM],
         len: usize,
     ) -> usize {
         #[cfg(target_arch = "x86_64")]
@@ -987,14 +989,14 @@ impl<const D: usize> Simulation<D> {
         &self,
         i: usize,
         horizon: f64,
-        candidates: &mut [u32; Scan::CHUNK],
+        candidates: &mut [u32; Scan::ROOM],
         len: usize,
     ) -> usize {
         use std::arch::x86_64::*;
         const LANES: usize = 4;
-        const _: () = assert!(Scan::CHUNK % LANES == 0);
-        let padded = len.div_ceil(LANES) * LANES;
-        candidates[len..padded].fill(i as u32);
+        const _: () = assert!(Scan::ROOM == Scan::CHUNK + LANES - 1);
+        assert!(len <= Scan::CHUNK);
+        candidates[len..len + LANES - 1].fill(i as u32);
         let bi = &self.bodies[i];
         let ri = self.unwrapped_position_now(i);
         let now = _mm256_set1_pd(self.time);
@@ -1013,7 +1015,7 @@ impl<const D: usize> Simulation<D> {
         let base = self.bodies.as_ptr().cast::<f64>();
         let words = std::mem::size_of::<Body<D>>() / 8;
         let mut n_close = 0;
-        for group in (0..padded).step_by(LANES) {
+        for group in (0..len).step_by(LANES) {
             let k: [usize; LANES] = std::array::from_fn(|l| candidates[group + l] as usize);
             // Field f of the four bodies, f = 0..2D+2 (position, velocity, clock, diameter).
             let mut field = [zero; 8];
@@ -1066,7 +1068,10 @@ impl<const D: usize> Simulation<D> {
             let close =
                 _mm256_movemask_pd(_mm256_and_pd(_mm256_and_pd(approaching, soon), meets)) as usize;
             for (l, &k) in k.iter().enumerate() {
-                candidates[n_close] = k as u32;
+                debug_assert!(n_close <= group + l);
+                // SAFETY: n_close ≤ group + l < len + LANES - 1 ≤ ROOM: at most one survivor
+                // per candidate read.
+                unsafe { *candidates.get_unchecked_mut(n_close) = k as u32 };
                 n_close += (close >> l) & 1;
             }
         }
@@ -1748,7 +1753,7 @@ mod tests {
                         macro_rules! flavour {
                             ($wraps:literal, $equal:literal) => {{
                                 let mut scalar = run.to_vec();
-                                let mut wide = [u32::MAX; Scan::CHUNK];
+                                let mut wide = [u32::MAX; Scan::ROOM];
                                 wide[..run.len()].copy_from_slice(run);
                                 let n_scalar =
                                     sim.filter::<$wraps, $equal>(i, horizon, &mut scalar);
