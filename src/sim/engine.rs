@@ -50,8 +50,10 @@ struct Scan {
 
 impl Scan {
     /// Candidates timed at once at most, more in chunks of this many (a 3D neighbourhood holds
-    /// 16 on average at φ = 0.3).
-    const CHUNK: usize = 64;
+    /// 16 on average at φ = 0.3). With [`Self::ROOM`]'s three more the array is 252 bytes,
+    /// which a scan's start zeroes inline; at 268 it called `memset` (1.6% of the instructions
+    /// at 3D N = 4000).
+    const CHUNK: usize = 60;
     /// A chunk and three more: room for [`Simulation::filter_avx`] to fill up its last group.
     const ROOM: usize = Self::CHUNK + 3;
 }
