@@ -54,7 +54,7 @@ impl Scan {
     /// which a scan's start zeroes inline; at 268 it called `memset` (1.6% of the instructions
     /// at 3D N = 4000).
     const CHUNK: usize = 60;
-    /// A chunk and three more: room for [`Simulation::filter_avx`] to fill up its last group.
+    /// A chunk and three more: room for [`Simulation::time_chunk_avx`] to fill up its last group.
     const ROOM: usize = Self::CHUNK + 3;
 }
 
@@ -859,17 +859,17 @@ impl<const D: usize> Simulation<D> {
         }
     }
 
-    /// Times the scan's candidates and empties its chunk. In two passes: a branch-free filter
-    /// over all of them (whether a pair approaches and can touch is a coin toss that a branch
-    /// would mispredict half the time), then exact times for the few it lets through.
+    /// Times the scan's candidates and empties its chunk, without a branch on whether a pair
+    /// approaches and can touch: that is a coin toss that a branch would mispredict half the
+    /// time ([`Self::time_chunk`]).
     fn time_candidates(&self, scan: &mut Scan) {
         let i = scan.i;
-        let candidates = &mut scan.candidates[..scan.count];
+        let len = scan.count;
         scan.count = 0;
         // The filter looks at the nearest image only: a single cell times every candidate over
         // every image instead.
         if self.grid.is_single_cell() {
-            for &k in candidates.iter() {
+            for &k in &scan.candidates[..len] {
                 let t = self.pair_time_any_image(i, k as usize, scan.best);
                 if t < scan.best {
                     scan.best = t;
@@ -878,19 +878,49 @@ impl<const D: usize> Simulation<D> {
             }
             return;
         }
-        let horizon = scan.best - self.time;
-        let len = candidates.len();
-        let candidates = &mut scan.candidates;
-        let n_close = match (
+        match (
             self.grid.wraps_around(&self.grid.coord[i]),
             self.equal_diameters,
         ) {
-            (true, true) => self.filter_fastest::<true, true>(i, horizon, candidates, len),
-            (true, false) => self.filter_fastest::<true, false>(i, horizon, candidates, len),
-            (false, true) => self.filter_fastest::<false, true>(i, horizon, candidates, len),
-            (false, false) => self.filter_fastest::<false, false>(i, horizon, candidates, len),
-        };
-        for &k in &candidates[..n_close] {
+            (true, true) => self.time_chunk::<true, true>(scan, len),
+            (true, false) => self.time_chunk::<true, false>(scan, len),
+            (false, true) => self.time_chunk::<false, true>(scan, len),
+            (false, false) => self.time_chunk::<false, false>(scan, len),
+        }
+    }
+
+    /// Times the first `len` of the scan's candidates: in 3D four at a time in AVX's four-lane
+    /// vectors where the CPU has them ([`Self::time_chunk_avx`]). A 3D scan holds 16
+    /// candidates at φ = 0.3; a 1D or 2D scan only 3 or 4, so that filling up the last group of
+    /// four costs what the lanes save (the four-lane filter alone, callgrind: 3D N = 4000
+    /// −18.6% instructions, 1D +2.5%, 2D −0.1%).
+    #[inline(always)]
+    fn time_chunk<const WRAPS: bool, const EQUAL_DIAMETERS: bool>(
+        &self,
+        scan: &mut Scan,
+        len: usize,
+    ) {
+        #[cfg(target_arch = "x86_64")]
+        if D == 3 && std::arch::is_x86_feature_detected!("avx") {
+            // SAFETY: the CPU has AVX.
+            return unsafe { self.time_chunk_avx::<WRAPS, EQUAL_DIAMETERS>(scan, len) };
+        }
+        self.time_chunk_scalar::<WRAPS, EQUAL_DIAMETERS>(scan, len)
+    }
+
+    /// [`Self::time_chunk`] one candidate at a time, in two passes: the branch-free filter over
+    /// all of them, then exact times for the few it lets through.
+    #[inline(always)]
+    fn time_chunk_scalar<const WRAPS: bool, const EQUAL_DIAMETERS: bool>(
+        &self,
+        scan: &mut Scan,
+        len: usize,
+    ) {
+        let i = scan.i;
+        let horizon = scan.best - self.time;
+        let n_close =
+            self.filter::<WRAPS, EQUAL_DIAMETERS>(i, horizon, &mut scan.candidates[..len]);
+        for &k in &scan.candidates[..n_close] {
             // The partner's collision count is read after the scan if it found someone new: ask
             // for it now.
             prefetch(&self.predictions, k as usize);
@@ -956,48 +986,31 @@ impl<const D: usize> Simulation<D> {
         n_close
     }
 
-    /// [`Self::filter`] over the first `len` of a chunk's candidates, in 3D four at a time in
-    /// AVX's four-lane vectors where the CPU has them. A 3D scan holds 16 candidates at φ = 0.3
-    /// (callgrind, 3D N = 4000: instructions −18.6%); a 1D or 2D scan only 3 or 4, so that
-    /// filling up the last group of four costs what the lanes save (1D +2.5%, 2D −0.1%).
-    #[inline(always)]
-    fn filter_fastest<const WRAPS: bool, const EQUAL_DIAMETERS: bool>(
-        &self,
-        i: usize,
-        horizon: f64,
-        candidates: &mut [u32; Scan::ROOM],
-        len: usize,
-    ) -> usize {
-        #[cfg(target_arch = "x86_64")]
-        if D == 3 && std::arch::is_x86_feature_detected!("avx") {
-            // SAFETY: the CPU has AVX.
-            return unsafe {
-                self.filter_avx::<WRAPS, EQUAL_DIAMETERS>(i, horizon, candidates, len)
-            };
-        }
-        self.filter::<WRAPS, EQUAL_DIAMETERS>(i, horizon, &mut candidates[..len])
-    }
-
-    /// [`Self::filter`] four candidates at a time, the same arithmetic in the same order lane by
-    /// lane, so that it lets through the same candidates, bit for bit. A candidate's body is
-    /// read as pairs of its fields (two 16-byte loads per pair of candidates and two shuffles
-    /// turn four bodies into four-lane fields): no gathers. The indices are read one by one,
-    /// as the walk stored them (a wide read of narrow stores just made would wait for them to
-    /// reach the cache), and the last group is filled up with `i`, which the filter rejects
-    /// (its separation and relative velocity are zero, so it does not approach).
+    /// [`Self::time_chunk_scalar`] four candidates at a time, filter and exact time in one pass
+    /// without branches: each lane's filter and root are the scalar arithmetic in the same order,
+    /// so a pair gets the same time bit for bit; the earliest of a group, the first lane of equal
+    /// ones, replaces the scan's best if earlier, as one at a time would. (The scalar timing
+    /// also refuses a pair that cannot touch before the best found so far; here the horizon is
+    /// the chunk's start's: the two choose differently only where a root lies within rounding of
+    /// that best.) A candidate's body is read as pairs of its fields, two 16-byte loads and two
+    /// shuffles per pair of fields of four bodies: no gathers (session 18's AVX-512 gathers were
+    /// slower than scalar code). The indices are read one by one, as the walk stored them (a
+    /// wide read of narrow stores just made would wait for them to reach the cache); the last
+    /// group is filled up with `i`, which never passes (its separation and relative velocity
+    /// are zero, so it does not approach).
     #[cfg(target_arch = "x86_64")]
     #[target_feature(enable = "avx")]
-    fn filter_avx<const WRAPS: bool, const EQUAL_DIAMETERS: bool>(
+    fn time_chunk_avx<const WRAPS: bool, const EQUAL_DIAMETERS: bool>(
         &self,
-        i: usize,
-        horizon: f64,
-        candidates: &mut [u32; Scan::ROOM],
+        scan: &mut Scan,
         len: usize,
-    ) -> usize {
+    ) {
         use std::arch::x86_64::*;
         const LANES: usize = 4;
         const _: () = assert!(Scan::ROOM == Scan::CHUNK + LANES - 1);
         assert!(len <= Scan::CHUNK);
+        let i = scan.i;
+        let candidates = &mut scan.candidates;
         candidates[len..len + LANES - 1].fill(i as u32);
         let bi = &self.bodies[i];
         let ri = self.unwrapped_position_now(i);
@@ -1008,24 +1021,25 @@ impl<const D: usize> Simulation<D> {
             _mm256_set1_pd(-half),
             _mm256_set1_pd(self.box_len),
         );
-        let (horizon, minus_two, zero) = (
-            _mm256_set1_pd(horizon),
+        let (horizon, minus_two, zero, never) = (
+            _mm256_set1_pd(scan.best - self.time),
             _mm256_set1_pd(-2.0),
             _mm256_setzero_pd(),
+            _mm256_set1_pd(f64::INFINITY),
         );
         let own_diameter = _mm256_set1_pd(bi.diameter);
         let base = self.bodies.as_ptr().cast::<f64>();
         let words = std::mem::size_of::<Body<D>>() / 8;
-        let mut n_close = 0;
+        let (mut best, mut partner) = (scan.best, scan.partner);
         for group in (0..len).step_by(LANES) {
-            let k: [usize; LANES] = std::array::from_fn(|l| candidates[group + l] as usize);
+            let k: [u32; LANES] = std::array::from_fn(|l| candidates[group + l]);
             // Field f of the four bodies, f = 0..2D+2 (position, velocity, clock, diameter).
             let mut field = [zero; 8];
             for pair in 0..=D {
                 // SAFETY: every k is a particle's index, so each 16-byte read lies within its
                 // body: pair p holds words 2p and 2p + 1 < 2D + 2.
                 let (a, b) = unsafe {
-                    let at = |k: usize| _mm_loadu_pd(base.add(k * words + 2 * pair));
+                    let at = |k: u32| _mm_loadu_pd(base.add(k as usize * words + 2 * pair));
                     (
                         _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(at(k[0])), at(k[2])),
                         _mm256_insertf128_pd::<1>(_mm256_castpd128_pd256(at(k[1])), at(k[3])),
@@ -1063,21 +1077,29 @@ impl<const D: usize> Simulation<D> {
             let approaching = _mm256_cmp_pd::<_CMP_LT_OQ>(b, zero);
             let soon =
                 _mm256_cmp_pd::<_CMP_LT_OQ>(c, _mm256_mul_pd(_mm256_mul_pd(minus_two, b), horizon));
-            let meets = _mm256_cmp_pd::<_CMP_GT_OQ>(
-                _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(a, c)),
-                zero,
-            );
-            let close =
-                _mm256_movemask_pd(_mm256_and_pd(_mm256_and_pd(approaching, soon), meets)) as usize;
-            for (l, &k) in k.iter().enumerate() {
-                debug_assert!(n_close <= group + l);
-                // SAFETY: n_close ≤ group + l < len + LANES - 1 ≤ ROOM: at most one survivor
-                // per candidate read.
-                unsafe { *candidates.get_unchecked_mut(n_close) = k as u32 };
-                n_close += (close >> l) & 1;
-            }
+            let discriminant = _mm256_sub_pd(_mm256_mul_pd(b, b), _mm256_mul_pd(a, c));
+            let meets = _mm256_cmp_pd::<_CMP_GT_OQ>(discriminant, zero);
+            let close = _mm256_and_pd(_mm256_and_pd(approaching, soon), meets);
+            let root = _mm256_div_pd(c, _mm256_sub_pd(_mm256_sqrt_pd(discriminant), b));
+            let dt = _mm256_blendv_pd(root, zero, _mm256_cmp_pd::<_CMP_LE_OQ>(c, zero));
+            let t = _mm256_blendv_pd(never, _mm256_add_pd(now, dt), close);
+            let low = _mm256_min_pd(t, _mm256_permute2f128_pd::<1>(t, t));
+            let earliest = _mm_cvtsd_f64(_mm_min_sd(
+                _mm256_castpd256_pd128(low),
+                _mm_unpackhi_pd(_mm256_castpd256_pd128(low), _mm256_castpd256_pd128(low)),
+            ));
+            let first =
+                (_mm256_movemask_pd(_mm256_cmp_pd::<_CMP_EQ_OQ>(t, _mm256_set1_pd(earliest)))
+                    as u32)
+                    .trailing_zeros()
+                    .min(3);
+            let earlier = earliest < best;
+            partner = select_unpredictable(earlier, k[first as usize], partner);
+            best = select_unpredictable(earlier, earliest, best);
         }
-        n_close
+        prefetch(&self.predictions, partner as usize);
+        scan.best = best;
+        scan.partner = partner;
     }
 
     /// Completes a prediction that [`Self::scan_cells`] changed.
@@ -1715,20 +1737,21 @@ mod tests {
         );
     }
 
-    /// The four-lane filter lets through exactly the candidates that the scalar one does, in
-    /// the same order, with and without the nearest image and equal spheres: a 3D gas and an aggregating system (unequal spheres) part way through their runs,
-    /// each particle's neighbours plus particles from across the box, in runs of every length up
-    /// to a chunk, against horizons from none to short.
+    /// Timing four candidates at a time finds the same partner at the same time, bit for bit, as
+    /// one at a time, with and without the nearest image and equal spheres (each where it
+    /// applies, as [`Simulation::time_candidates`] chooses them): a 3D gas and an
+    /// aggregating system (unequal spheres) part way through their runs, each particle's
+    /// neighbours plus particles from across the box, in runs of every length up to a chunk,
+    /// from no earlier collision known to one due soon.
     #[cfg(target_arch = "x86_64")]
     #[test]
-    fn the_four_lane_filter_lets_through_what_the_scalar_one_does() {
+    fn timing_four_candidates_at_a_time_finds_what_one_at_a_time_does() {
         use super::{Scan, SimConfig, Simulation};
         use crate::sim::{CollapseGuard, Model, SystemSize, VelocityDistribution};
         fn compare(model: Model) -> usize {
-            const D: usize = 3;
             let config = SimConfig::new(
                 model,
-                D,
+                3,
                 0.3,
                 SystemSize::Particles(3000),
                 0.8,
@@ -1737,10 +1760,10 @@ mod tests {
                 VelocityDistribution::Gaussian,
             )
             .unwrap();
-            let mut sim = Simulation::<D>::new(&config).unwrap();
+            let mut sim = Simulation::<3>::new(&config).unwrap();
             sim.advance_collisions(1000).unwrap();
             let n = sim.bodies.len();
-            let mut passed = 0;
+            let mut found = 0;
             for i in (0..n).step_by(5) {
                 let mut pool = Vec::new();
                 sim.for_each_neighbour(i, |k| pool.push(k as u32));
@@ -1749,49 +1772,75 @@ mod tests {
                         .map(|s| ((i + s * 611) % n) as u32)
                         .filter(|&k| k as usize != i),
                 );
+                // Without the nearest image only pairs whose separation needs none, as where
+                // a neighbourhood does not reach across the box's edge.
+                let half = 0.5 * sim.box_len;
+                let plain: Vec<u32> = pool
+                    .iter()
+                    .copied()
+                    .filter(|&k| {
+                        let ri = sim.unwrapped_position_now(i);
+                        let rk = sim.unwrapped_position_now(k as usize);
+                        (0..3).all(|axis| (rk[axis] - ri[axis]).abs() <= half)
+                    })
+                    .collect();
                 let length = 1 + i % Scan::CHUNK;
-                for run in pool.chunks(length) {
+                for (wraps, run) in pool
+                    .chunks(length)
+                    .map(|run| (true, run))
+                    .chain(plain.chunks(length).map(|run| (false, run)))
+                {
                     for horizon in [f64::INFINITY, 1.0, 0.05] {
+                        let scan = || {
+                            let mut scan = sim.begin_scan(i);
+                            scan.best = sim.time + horizon;
+                            scan.partner = i as u32;
+                            scan.candidates[..run.len()].copy_from_slice(run);
+                            scan
+                        };
                         macro_rules! flavour {
                             ($wraps:literal, $equal:literal) => {{
-                                let mut scalar = run.to_vec();
-                                let mut wide = [u32::MAX; Scan::ROOM];
-                                wide[..run.len()].copy_from_slice(run);
-                                let n_scalar =
-                                    sim.filter::<$wraps, $equal>(i, horizon, &mut scalar);
+                                let (mut scalar, mut wide) = (scan(), scan());
+                                sim.time_chunk_scalar::<$wraps, $equal>(&mut scalar, run.len());
                                 // SAFETY: the test runs only where the CPU has AVX.
-                                let n_wide = unsafe {
-                                    sim.filter_avx::<$wraps, $equal>(
-                                        i,
-                                        horizon,
-                                        &mut wide,
-                                        run.len(),
-                                    )
+                                unsafe {
+                                    sim.time_chunk_avx::<$wraps, $equal>(&mut wide, run.len())
                                 };
                                 assert_eq!(
-                                    scalar[..n_scalar],
-                                    wide[..n_wide],
+                                    (scalar.partner, scalar.best.to_bits()),
+                                    (wide.partner, wide.best.to_bits()),
                                     "particle {i}, horizon {horizon}"
                                 );
-                                passed += n_scalar;
+                                found += (scalar.partner != i as u32) as usize;
                             }};
                         }
-                        flavour!(true, true);
-                        flavour!(true, false);
-                        flavour!(false, true);
-                        flavour!(false, false);
+                        // The equal-sphere variants only where all are (the gas): elsewhere
+                        // they would take the wrong contact distance.
+                        match (wraps, sim.equal_diameters) {
+                            (true, true) => {
+                                flavour!(true, true);
+                                flavour!(true, false);
+                            }
+                            (true, false) => flavour!(true, false),
+                            (false, true) => {
+                                flavour!(false, true);
+                                flavour!(false, false);
+                            }
+                            (false, false) => flavour!(false, false),
+                        }
                     }
                 }
             }
-            passed
+            found
         }
         if !std::arch::is_x86_feature_detected!("avx") {
-            eprintln!("this CPU has no AVX: the four-lane filter never runs here");
+            eprintln!("this CPU has no AVX: four candidates are never timed at a time here");
             return;
         }
         for model in [Model::Ggm, Model::Bam] {
-            // Some pairs must pass, or the comparison says nothing.
-            assert!(compare(model) > 100);
+            // Partners must be found, or the comparison says nothing.
+            let found = compare(model);
+            assert!(found > 1000, "{found} partners found");
         }
     }
 }
