@@ -1033,6 +1033,7 @@ impl<const D: usize> Simulation<D> {
         let (mut best, mut partner) = (scan.best, scan.partner);
         for group in (0..len).step_by(LANES) {
             let k: [u32; LANES] = std::array::from_fn(|l| candidates[group + l]);
+            debug_assert!(k.iter().all(|&k| (k as usize) < self.bodies.len()));
             // Field f of the four bodies, f = 0..2D+2 (position, velocity, clock, diameter).
             let mut field = [zero; 8];
             for pair in 0..=D {
