@@ -1098,6 +1098,8 @@ impl<const D: usize> Simulation<D> {
             partner = select_unpredictable(earlier, k[first as usize], partner);
             best = select_unpredictable(earlier, earliest, best);
         }
+        // The partner's collision count is read after the scan if it is someone new: ask for it
+        // now (one prefetch, of the winner, where the scalar path asks for every survivor's).
         prefetch(&self.predictions, partner as usize);
         scan.best = best;
         scan.partner = partner;
@@ -1776,11 +1778,11 @@ mod tests {
                 // Without the nearest image only pairs whose separation needs none, as where
                 // a neighbourhood does not reach across the box's edge.
                 let half = 0.5 * sim.box_len;
+                let ri = sim.unwrapped_position_now(i);
                 let plain: Vec<u32> = pool
                     .iter()
                     .copied()
                     .filter(|&k| {
-                        let ri = sim.unwrapped_position_now(i);
                         let rk = sim.unwrapped_position_now(k as usize);
                         (0..3).all(|axis| (rk[axis] - ri[axis]).abs() <= half)
                     })
