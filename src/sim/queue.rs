@@ -59,16 +59,23 @@ pub struct EventQueue {
     current: u64,
     /// Events in bucket lists (not counting the heap or the overflow).
     in_buckets: usize,
-    /// Where [`EventQueue::look_ahead`] stands: a particle in the list of bucket index
-    /// `ahead_index`, or [`NIL`] when that list is done. Only a hint: nothing else reads it.
-    #[serde(skip, default = "nil")]
-    ahead: u32,
+    /// Where [`EventQueue::look_ahead`]'s two walks stand: each at a particle in the list of
+    /// bucket index `ahead_index`, or at [`NIL`] when that list is done. Only hints: nothing
+    /// else reads them.
+    #[serde(skip, default = "nils")]
+    ahead: [u32; 2],
     #[serde(skip)]
-    ahead_index: u64,
+    ahead_index: [u64; 2],
+    /// The walk whose turn is next.
+    #[serde(skip)]
+    turn: usize,
+    /// The last bucket index either walk has started on.
+    #[serde(skip)]
+    claimed: u64,
 }
 
-fn nil() -> u32 {
-    NIL
+fn nils() -> [u32; 2] {
+    [NIL; 2]
 }
 
 impl Default for EventQueue {
@@ -122,8 +129,10 @@ impl EventQueue {
                 0
             },
             in_buckets: 0,
-            ahead: NIL,
-            ahead_index: 0,
+            ahead: nils(),
+            ahead_index: [0; 2],
+            turn: 0,
+            claimed: 0,
         };
         for i in 0..n {
             queue.file(i);
@@ -177,18 +186,23 @@ impl EventQueue {
     /// Walks the lists of the coming buckets one entry further, asking for it, so that the
     /// calendar's turn into those buckets finds their entries in cache. A list runs from the
     /// last event filed to the first: its tail was filed long ago and is cold, and each entry
-    /// names the next, so turning into a bucket was a chain of misses. One step per call, each
-    /// reading the entry asked for by the call before, keeps this walk's own misses hidden.
+    /// names the next, so turning into a bucket was a chain of misses. Two walks, on lists of
+    /// different buckets, take turns, so that each reads the entry it asked for a whole event
+    /// earlier (called twice per event): with one walk, which read the entry asked for half an
+    /// event earlier, that read was the line where 5.4% of the samples of 3D φ = 0.1 fell
+    /// (`perf record -e cpu-clock`).
     #[inline(always)]
     pub fn look_ahead(&mut self) {
         if self.entries.len() < LOOK_AHEAD_MIN_PARTICLES {
             return;
         }
-        let mut k = self.ahead;
+        let walk = self.turn;
+        self.turn ^= 1;
+        let mut k = self.ahead[walk];
         if k != NIL {
             let entry = &self.entries[k as usize];
             // Refiled since, its link leads into another list or nowhere.
-            k = if entry.place == IN_BUCKET && self.index_of(entry.time) == self.ahead_index {
+            k = if entry.place == IN_BUCKET && self.index_of(entry.time) == self.ahead_index[walk] {
                 entry.next
             } else {
                 NIL
@@ -196,14 +210,15 @@ impl EventQueue {
         }
         let last = self.current.saturating_add(LOOK_AHEAD_BUCKETS);
         while k == NIL {
-            let index = self.ahead_index.max(self.current);
+            let index = self.claimed.max(self.current);
             if index >= last {
                 break;
             }
-            self.ahead_index = index + 1;
-            k = self.bucket_head[self.bucket_of(self.ahead_index)];
+            self.claimed = index + 1;
+            self.ahead_index[walk] = self.claimed;
+            k = self.bucket_head[self.bucket_of(self.claimed)];
         }
-        self.ahead = k;
+        self.ahead[walk] = k;
         if k != NIL {
             self.prefetch_entry(k as usize);
         }
@@ -676,7 +691,7 @@ mod tests {
                 order.insert((times[i].to_bits(), i));
                 queue.update(i, times[i]);
                 queue.look_ahead();
-                walked += (queue.ahead != NIL) as usize;
+                walked += queue.ahead.iter().any(|&k| k != NIL) as usize;
             }
         }
         // It did walk lists, most of the time.
