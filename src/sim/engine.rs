@@ -614,7 +614,7 @@ impl<const D: usize> Simulation<D> {
         self.time = t;
         self.counters.events += 1;
         self.prefetch_likeliest_next();
-        self.queue.look_ahead();
+        self.look_ahead();
         let p = self.predictions[i];
         // The event is a collision at its predicted time, else a crossing (a crossing due at
         // the very instant of the collision is timed again after it).
@@ -640,9 +640,23 @@ impl<const D: usize> Simulation<D> {
         };
         // Twice per event: the walk must outpace the calendar's turn, about one listed event
         // per event, or it never gets ahead.
-        self.queue.look_ahead();
+        self.look_ahead();
         self.prefetch_for_next_event();
         done
+    }
+
+    /// Walks the calendar's coming lists one entry further ([`EventQueue::look_ahead`]) and
+    /// asks for what the event of the particle it reached reads first, a few dozen events
+    /// before it is due: the runners-up asked for at the event before
+    /// ([`Self::prefetch_likeliest_next`]) were not always right, nor in time.
+    #[inline(always)]
+    fn look_ahead(&mut self) {
+        if let Some(k) = self.queue.look_ahead() {
+            self.prefetch_body(k);
+            prefetch(&self.predictions, k);
+            prefetch(&self.grid.coord, k);
+            prefetch(&self.grid.next, k);
+        }
     }
 
     /// Whether asking for cache lines ahead pays (see [`PREFETCH_MIN_PARTICLES`]).

@@ -191,10 +191,13 @@ impl EventQueue {
     /// earlier (called twice per event): with one walk, which read the entry asked for half an
     /// event earlier, that read was the line where 5.4% of the samples of 3D φ = 0.1 fell
     /// (`perf record -e cpu-clock`).
+    ///
+    /// Returns the particle whose entry it asked for: one whose event is due within
+    /// [`LOOK_AHEAD_BUCKETS`] buckets, unless refiled since.
     #[inline(always)]
-    pub fn look_ahead(&mut self) {
+    pub fn look_ahead(&mut self) -> Option<usize> {
         if self.entries.len() < LOOK_AHEAD_MIN_PARTICLES {
-            return;
+            return None;
         }
         let walk = self.turn;
         self.turn ^= 1;
@@ -219,9 +222,11 @@ impl EventQueue {
             k = self.bucket_head[self.bucket_of(self.claimed)];
         }
         self.ahead[walk] = k;
-        if k != NIL {
-            self.prefetch_entry(k as usize);
+        if k == NIL {
+            return None;
         }
+        self.prefetch_entry(k as usize);
+        Some(k as usize)
     }
 
     /// Asks for `particle`'s entry, which its next update will touch.
