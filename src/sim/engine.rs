@@ -714,9 +714,14 @@ impl<const D: usize> Simulation<D> {
     fn crossing_destination(&self, i: usize) -> (usize, bool, [u32; D]) {
         let code = self.predictions[i].crossing;
         let (axis, forward) = ((code / 2) as usize, code % 2 == 1);
-        let mut coord = self.grid.coord[i];
-        coord[axis] = self.grid.step(coord[axis], forward);
-        (axis, forward, coord)
+        let coord = self.grid.coord[i];
+        // Each element chosen, not the one at `axis` overwritten: a store at a run-time index
+        // into the copy, read back whole, could not be forwarded from the store buffer (2% of
+        // the samples at 3D φ = 0.1 stalled on that read).
+        let destination = std::array::from_fn(|k| {
+            select_unpredictable(k == axis, self.grid.step(coord[k], forward), coord[k])
+        });
+        (axis, forward, destination)
     }
 
     /// Asks for the cache lines of body `k`. A body whose size divides a line lies within one
