@@ -716,7 +716,7 @@ impl<const D: usize> Simulation<D> {
         let (axis, forward) = ((code / 2) as usize, code % 2 == 1);
         let coord = self.grid.coord[i];
         // Each element chosen, not the one at `axis` overwritten: a store at a run-time index
-        // into the copy, read back whole, could not be forwarded from the store buffer (2% of
+        // into the copy, read back whole, could not be forwarded from the store buffer (3% of
         // the samples at 3D φ = 0.1 stalled on that read).
         let destination = std::array::from_fn(|k| {
             select_unpredictable(k == axis, self.grid.step(coord[k], forward), coord[k])
