@@ -652,11 +652,18 @@ impl<const D: usize> Simulation<D> {
     #[inline(always)]
     fn look_ahead(&mut self) {
         if let Some(k) = self.queue.look_ahead() {
-            self.prefetch_body(k);
-            prefetch(&self.predictions, k);
-            prefetch(&self.grid.coord, k);
-            prefetch(&self.grid.next, k);
+            self.prefetch_particle(k);
         }
+    }
+
+    /// Asks for what an event of particle `k` reads first of its own: its body, prediction,
+    /// cell coordinate and cell link (its queue entry is the queue's to ask for).
+    #[inline(always)]
+    fn prefetch_particle(&self, k: usize) {
+        self.prefetch_body(k);
+        prefetch(&self.predictions, k);
+        prefetch(&self.grid.coord, k);
+        prefetch(&self.grid.next, k);
     }
 
     /// Whether asking for cache lines ahead pays (see [`PREFETCH_MIN_PARTICLES`]).
@@ -675,10 +682,7 @@ impl<const D: usize> Simulation<D> {
             return;
         }
         for n in self.queue.runners_up().into_iter().flatten() {
-            self.prefetch_body(n);
-            prefetch(&self.predictions, n);
-            prefetch(&self.grid.coord, n);
-            prefetch(&self.grid.next, n);
+            self.prefetch_particle(n);
             self.queue.prefetch_entry(n);
         }
     }
