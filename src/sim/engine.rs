@@ -24,9 +24,11 @@ use super::vector::{
 use super::{prefetch, prefetch_address};
 use crate::snapshot::Snapshot;
 
-/// Position, velocity, own clock and size: everything the pair prediction reads of a
+/// Position, velocity, own clock and collision count: everything a prediction reads of a
 /// neighbour, together in one cache line (exactly filled in 3D), so that reading a neighbour
-/// costs one memory access.
+/// costs one memory access. The count is here, not in the particle's [`Prediction`], because
+/// every reader of a partner's count reads its body too: the staleness check before a collision,
+/// and a new prediction, whose scan has just timed the partner.
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 #[repr(C)]
 struct Body<const D: usize> {
@@ -35,7 +37,8 @@ struct Body<const D: usize> {
     #[serde(with = "super::serde_arrays::array")]
     vel: Vector<D>,
     time: f64,
-    diameter: f64,
+    /// Collisions this particle has had; predictions with it made before then are stale.
+    count: u64,
 }
 
 /// A scan for particle `i`'s next collision in progress: the candidates collected and not yet
@@ -66,10 +69,9 @@ struct Prediction {
     collision_time: f64,
     /// When the particle last collided (the collapse guard's clock).
     last_collision: f64,
+    /// The partner's collision count when the prediction was made.
+    partner_count: u64,
     partner: u32,
-    partner_count: u32,
-    /// Collisions this particle has had; predictions with it made before then are stale.
-    count: u32,
     /// Axis of the next crossing, times two, plus one if forward.
     crossing: u8,
 }
@@ -86,9 +88,8 @@ const PREFETCH_MIN_PARTICLES: usize = 8192;
 const NO_PREDICTION: Prediction = Prediction {
     collision_time: f64::INFINITY,
     last_collision: f64::NEG_INFINITY,
-    partner: NONE,
     partner_count: 0,
-    count: 0,
+    partner: NONE,
     crossing: 0,
 };
 
@@ -159,17 +160,14 @@ pub struct Simulation<const D: usize> {
     rule: CollisionRule,
     time: f64,
     bodies: Vec<Body<D>>,
-    mass: Masses,
+    mass: PerParticle,
+    diameter: PerParticle,
     alive: Vec<bool>,
     predictions: Vec<Prediction>,
     grid: Grid<D>,
     queue: EventQueue,
     n_alive: usize,
     max_diameter: f64,
-    /// Whether every sphere has the diameter `max_diameter`, for good: a gas that started so
-    /// (aggregation's merges make them differ). The filter then takes the contact distance as
-    /// it is, 0.5 (σ + σ) = σ bit for bit, and reads no neighbour's diameter.
-    equal_diameters: bool,
     /// Live particles when the grid was last sized: regrid when half of them are gone.
     n_at_regrid: usize,
     counters: Counters,
@@ -277,9 +275,8 @@ impl<const D: usize> Simulation<D> {
         }
         let n = particles.len();
         let max_diameter = particles.iter().map(|p| p.diameter).fold(0.0, f64::max);
-        let equal_diameters =
-            Self::equal_for_good(rule, particles.iter().map(|p| p.diameter), max_diameter);
-        let mass = Masses::new(&particles, rule);
+        let mass = PerParticle::new(particles.iter().map(|p| p.mass), rule);
+        let diameter = PerParticle::new(particles.iter().map(|p| p.diameter), rule);
         // The input is consumed here, before the other arrays exist: at peak memory it and the
         // engine's arrays never coexist.
         let bodies = particles
@@ -288,7 +285,7 @@ impl<const D: usize> Simulation<D> {
                 pos: p.pos.map(|x| x.rem_euclid(box_len)),
                 vel: p.vel,
                 time: 0.0,
-                diameter: p.diameter,
+                count: 0,
             })
             .collect();
         let mut sim = Self {
@@ -297,13 +294,13 @@ impl<const D: usize> Simulation<D> {
             time: 0.0,
             bodies,
             mass,
+            diameter,
             alive: vec![true; n],
             predictions: vec![NO_PREDICTION; n],
             grid: Grid::new(box_len, box_len, 0),
             queue: EventQueue::default(),
             n_alive: n,
             max_diameter,
-            equal_diameters,
             n_at_regrid: n,
             counters: Counters::default(),
             virial: 0.0,
@@ -329,16 +326,6 @@ impl<const D: usize> Simulation<D> {
         self.time
     }
 
-    /// Whether spheres of these diameters, the largest `max_diameter`, are all alike and stay
-    /// so under `rule` (see `equal_diameters`).
-    fn equal_for_good(
-        rule: CollisionRule,
-        mut diameters: impl Iterator<Item = f64>,
-        max_diameter: f64,
-    ) -> bool {
-        rule != CollisionRule::Merge && diameters.all(|d| d == max_diameter)
-    }
-
     /// Checks the internal invariants of a state read from outside (a checkpoint), so that a
     /// damaged one is refused instead of failing later.
     pub fn validate(&self) -> Result<(), String> {
@@ -349,9 +336,15 @@ impl<const D: usize> Simulation<D> {
         if !self.mass.fits(n, self.rule) {
             return Err("the masses do not fit the particles or the collision rule".into());
         }
-        let diameters = self.bodies.iter().map(|b| b.diameter);
-        if self.equal_diameters && !Self::equal_for_good(self.rule, diameters, self.max_diameter) {
-            return Err("the spheres are said to be equal but are not".into());
+        if !self.diameter.fits(n, self.rule) {
+            return Err("the diameters do not fit the particles or the collision rule".into());
+        }
+        if let PerParticle::Equal(diameter) = self.diameter
+            && diameter != self.max_diameter
+        {
+            return Err(
+                "the spheres are said to be equal but their size is not the largest".into(),
+            );
         }
         if self.alive.iter().filter(|&&a| a).count() != self.n_alive {
             return Err("the live-particle count does not match".into());
@@ -442,7 +435,7 @@ impl<const D: usize> Simulation<D> {
     /// Σ σ^d over particles: proportional to the volume they fill.
     pub fn total_diameter_power(&self) -> f64 {
         self.live()
-            .map(|i| self.bodies[i].diameter.powi(D as i32))
+            .map(|i| self.diameter.of(i).powi(D as i32))
             .sum()
     }
 
@@ -466,7 +459,7 @@ impl<const D: usize> Simulation<D> {
             .map(|i| Particle {
                 pos: self.position_now(i),
                 vel: self.bodies[i].vel,
-                diameter: self.bodies[i].diameter,
+                diameter: self.diameter.of(i),
                 mass: self.mass.of(i),
             })
             .collect()
@@ -483,10 +476,7 @@ impl<const D: usize> Simulation<D> {
             box_len: self.box_len,
             positions: live.iter().map(|&i| pad(self.position_now(i))).collect(),
             velocities: live.iter().map(|&i| pad(self.bodies[i].vel)).collect(),
-            diameters: live
-                .iter()
-                .map(|&i| self.bodies[i].diameter as f32)
-                .collect(),
+            diameters: live.iter().map(|&i| self.diameter.of(i) as f32).collect(),
             masses: live.iter().map(|&i| self.mass.of(i) as f32).collect(),
         }
     }
@@ -499,7 +489,7 @@ impl<const D: usize> Simulation<D> {
             self.for_each_neighbour(i, |k| {
                 if k > i {
                     let dr = self.separation_now(i, k);
-                    let contact = 0.5 * (self.bodies[i].diameter + self.bodies[k].diameter);
+                    let contact = self.contact(i, k);
                     worst = worst.max(1.0 - norm2(&dr).sqrt() / contact);
                 }
             });
@@ -582,13 +572,14 @@ impl<const D: usize> Simulation<D> {
             } else {
                 // A partner merged away: the prediction is stale; make it fail the check.
                 p.partner = new_index[i];
-                p.partner_count = u32::MAX;
+                p.partner_count = u64::MAX;
             }
         }
         // In place, so that memory never holds a second copy of an array.
         permute(&mut new_index, |i, j| {
             self.bodies.swap(i, j);
             self.mass.swap(i, j);
+            self.diameter.swap(i, j);
             self.predictions.swap(i, j);
             self.grid.coord.swap(i, j);
         });
@@ -624,13 +615,13 @@ impl<const D: usize> Simulation<D> {
         } else {
             let j = p.partner as usize;
             // Asked for before the staleness check, so that these misses overlap the check's
-            // read of the partner's prediction.
+            // read of the partner's body.
             if self.prefetches() {
                 self.prefetch_body(j);
                 prefetch(&self.grid.coord, j);
                 self.queue.prefetch_entry(j);
             }
-            if self.alive[j] && self.predictions[j].count == p.partner_count {
+            if self.alive[j] && self.bodies[j].count == p.partner_count {
                 self.collide(i, j)
             } else {
                 self.counters.stale_events += 1;
@@ -688,8 +679,9 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Asks for the cell heads that the next event reads first, the start of its chain of
-    /// misses (heads, then the members' bodies), and for a collision the partner's prediction
-    /// and body, which its staleness check reads first. The runners-up asked for at this
+    /// misses (heads, then the members' bodies), and for a collision the partner's body, which
+    /// its staleness check reads first, and prediction (the collapse guard's clock, and the
+    /// partner is predicted afresh). The runners-up asked for at this
     /// event's start most often include that event, so its prediction and cell are in cache by
     /// now.
     #[inline(always)]
@@ -748,6 +740,12 @@ impl<const D: usize> Simulation<D> {
         b.time = now;
     }
 
+    /// The distance between the centres of `i` and `k` at contact.
+    #[inline(always)]
+    fn contact(&self, i: usize, k: usize) -> f64 {
+        0.5 * (self.diameter.of(i) + self.diameter.of(k))
+    }
+
     /// r_k − r_i at the current time, nearest image.
     #[inline(always)]
     fn separation_now(&self, i: usize, k: usize) -> Vector<D> {
@@ -761,15 +759,8 @@ impl<const D: usize> Simulation<D> {
     #[inline(always)]
     fn pair_time(&self, i: usize, k: usize, best: f64) -> f64 {
         let dr = self.separation_now(i, k);
-        let (bi, bk) = (&self.bodies[i], &self.bodies[k]);
-        let dv = sub(&bk.vel, &bi.vel);
-        self.time
-            + contact_time_before(
-                &dr,
-                &dv,
-                0.5 * (bi.diameter + bk.diameter),
-                best - self.time,
-            )
+        let dv = sub(&self.bodies[k].vel, &self.bodies[i].vel);
+        self.time + contact_time_before(&dr, &dv, self.contact(i, k), best - self.time)
     }
 
     /// [`Self::pair_time`] in a one-cell box, where the nearest image of a pair can change
@@ -780,9 +771,8 @@ impl<const D: usize> Simulation<D> {
     #[inline(never)]
     fn pair_time_any_image(&self, i: usize, k: usize, best: f64) -> f64 {
         let nearest = self.separation_now(i, k);
-        let (bi, bk) = (&self.bodies[i], &self.bodies[k]);
-        let dv = sub(&bk.vel, &bi.vel);
-        let contact = 0.5 * (bi.diameter + bk.diameter);
+        let dv = sub(&self.bodies[k].vel, &self.bodies[i].vel);
+        let contact = self.contact(i, k);
         let earliest = (0..3usize.pow(D as u32))
             .map(|image| {
                 let mut dr = nearest;
@@ -815,8 +805,8 @@ impl<const D: usize> Simulation<D> {
 
     /// The earliest collision of `i` with anyone in `cells`, if earlier than its current one.
     /// Returns whether it found one: the prediction must then remember the partner's collision
-    /// count, a cache miss, which the caller reads ([`Self::remember_partner_count`]) after
-    /// other work, so that the miss overlaps it.
+    /// count, which the caller reads ([`Self::remember_partner_count`]) once the prediction is
+    /// filed.
     ///
     /// The neighbours' bodies are mostly cache misses, so the scan first collects the candidates
     /// and asks for all their cache lines at once ([`Self::walk`]), then computes
@@ -854,6 +844,8 @@ impl<const D: usize> Simulation<D> {
     #[inline(always)]
     fn walk(&self, scan: &mut Scan, cells: &[u32]) {
         let i = scan.i;
+        // The filter reads the candidates' own diameters where the spheres differ.
+        let diameters = self.diameter.each();
         let mut cursors = [cells::Cursor::ENDED; 27];
         let mut live = 0;
         for &c in cells {
@@ -869,6 +861,9 @@ impl<const D: usize> Simulation<D> {
                 let cursor = cursors[a];
                 let k = cursor.member();
                 self.prefetch_body(k as usize);
+                if let Some(diameters) = diameters {
+                    prefetch(diameters, k as usize);
+                }
                 scan.candidates[scan.count] = k;
                 scan.count += (k as usize != i) as usize;
                 // Where none follow, a read of i's own link, in cache, stands in for k's.
@@ -903,7 +898,7 @@ impl<const D: usize> Simulation<D> {
         }
         match (
             self.grid.wraps_around(&self.grid.coord[i]),
-            self.equal_diameters,
+            matches!(self.diameter, PerParticle::Equal(_)),
         ) {
             (true, true) => self.time_chunk::<true, true>(scan, len),
             (true, false) => self.time_chunk::<true, false>(scan, len),
@@ -944,9 +939,6 @@ impl<const D: usize> Simulation<D> {
         let n_close =
             self.filter::<WRAPS, EQUAL_DIAMETERS>(i, horizon, &mut scan.candidates[..len]);
         for &k in &scan.candidates[..n_close] {
-            // The partner's collision count is read after the scan if it found someone new: ask
-            // for it now.
-            prefetch(&self.predictions, k as usize);
             let t = self.pair_time(i, k as usize, scan.best);
             if t < scan.best {
                 scan.best = t;
@@ -963,7 +955,8 @@ impl<const D: usize> Simulation<D> {
             self.time_candidates(scan);
         }
         let p = &mut self.predictions[scan.i];
-        // Most crossings find nobody new: the old partner's count, a cache miss, stays unread.
+        // Most crossings find nobody new: the old partner's count, in a body the scan of a new
+        // layer may not have read, stays unread.
         let found = scan.partner != p.partner || scan.best != p.collision_time;
         p.collision_time = scan.best;
         p.partner = scan.partner;
@@ -983,12 +976,11 @@ impl<const D: usize> Simulation<D> {
         horizon: f64,
         candidates: &mut [u32],
     ) -> usize {
-        let bi = &self.bodies[i];
+        let vi = self.bodies[i].vel;
         let ri = self.unwrapped_position_now(i);
         let mut n_close = 0;
         for read in 0..candidates.len() {
             let k = candidates[read];
-            let bk = &self.bodies[k as usize];
             let dr = if WRAPS {
                 minimum_image_unpredictable(
                     sub(&self.unwrapped_position_now(k as usize), &ri),
@@ -997,11 +989,11 @@ impl<const D: usize> Simulation<D> {
             } else {
                 sub(&self.unwrapped_position_now(k as usize), &ri)
             };
-            let dv = sub(&bk.vel, &bi.vel);
+            let dv = sub(&self.bodies[k as usize].vel, &vi);
             let contact = if EQUAL_DIAMETERS {
-                bi.diameter
+                self.diameter.of(i)
             } else {
-                0.5 * (bi.diameter + bk.diameter)
+                self.contact(i, k as usize)
             };
             candidates[n_close] = k;
             n_close += may_touch_before(&dr, &dv, contact, horizon) as usize;
@@ -1050,14 +1042,15 @@ impl<const D: usize> Simulation<D> {
             _mm256_setzero_pd(),
             _mm256_set1_pd(f64::INFINITY),
         );
-        let own_diameter = _mm256_set1_pd(bi.diameter);
+        let own_diameter = _mm256_set1_pd(self.diameter.of(i));
         let base = self.bodies.as_ptr().cast::<f64>();
         let words = std::mem::size_of::<Body<D>>() / 8;
         let (mut best, mut partner) = (scan.best, scan.partner);
         for group in (0..len).step_by(LANES) {
             let k: [u32; LANES] = std::array::from_fn(|l| candidates[group + l]);
             debug_assert!(k.iter().all(|&k| (k as usize) < self.bodies.len()));
-            // Field f of the four bodies, f = 0..2D+2 (position, velocity, clock, diameter).
+            // Field f of the four bodies, f = 0..2D+2 (position, velocity, clock, and the
+            // collision count's bits, read with the clock and not used).
             let mut field = [zero; 8];
             for pair in 0..=D {
                 // SAFETY: every k is a particle's index, so each 16-byte read lies within its
@@ -1092,10 +1085,9 @@ impl<const D: usize> Simulation<D> {
             let contact = if EQUAL_DIAMETERS {
                 own_diameter
             } else {
-                _mm256_mul_pd(
-                    _mm256_set1_pd(0.5),
-                    _mm256_add_pd(own_diameter, field[2 * D + 1]),
-                )
+                let of = |l: usize| self.diameter.of(k[l] as usize);
+                let diameters = _mm256_setr_pd(of(0), of(1), of(2), of(3));
+                _mm256_mul_pd(_mm256_set1_pd(0.5), _mm256_add_pd(own_diameter, diameters))
             };
             let c = _mm256_sub_pd(c, _mm256_mul_pd(contact, contact));
             let approaching = _mm256_cmp_pd::<_CMP_LT_OQ>(b, zero);
@@ -1121,9 +1113,6 @@ impl<const D: usize> Simulation<D> {
             partner = select_unpredictable(earlier, k[first as usize], partner);
             best = select_unpredictable(earlier, earliest, best);
         }
-        // The partner's collision count is read after the scan if it is someone new: ask for it
-        // now (one prefetch, of the winner, where the scalar path asks for every survivor's).
-        prefetch(&self.predictions, partner as usize);
         scan.best = best;
         scan.partner = partner;
     }
@@ -1131,7 +1120,7 @@ impl<const D: usize> Simulation<D> {
     /// Completes a prediction that [`Self::scan_cells`] changed.
     fn remember_partner_count(&mut self, i: usize) {
         let partner = self.predictions[i].partner as usize;
-        self.predictions[i].partner_count = self.predictions[partner].count;
+        self.predictions[i].partner_count = self.bodies[partner].count;
     }
 
     /// When `i` next leaves its cell, and through which wall. Without branches: the signs of
@@ -1184,7 +1173,7 @@ impl<const D: usize> Simulation<D> {
     /// their bodies have `j`'s walk to arrive in; `i`'s event is filed only after `j`'s scan,
     /// its calendar bucket's head (a miss once N is large) asked for before it; the bucket that
     /// `j`'s old event leaves, whose list its refiling walks, is asked for before `i`'s walk and
-    /// the list's first entry after `i`'s timing; the partners' collision counts are read last.
+    /// the list's first entry after `i`'s timing.
     fn predict_pair(&mut self, i: usize, j: usize) {
         let (cells_j, len_j) = self.grid.neighbourhood(&self.grid.coord[j]);
         if self.prefetches() {
@@ -1305,9 +1294,7 @@ impl<const D: usize> Simulation<D> {
                 let last = self.predictions[i].last_collision;
                 let since = self.time - last.max(self.predictions[j].last_collision);
                 let distance = norm2(&dr).sqrt();
-                let contact_error =
-                    (distance / (0.5 * (self.bodies[i].diameter + self.bodies[j].diameter)) - 1.0)
-                        .abs();
+                let contact_error = (distance / self.contact(i, j) - 1.0).abs();
                 debug_assert!(
                     contact_error < 1e-9,
                     "pair {i}, {j} collides at {contact_error:e} off contact"
@@ -1322,9 +1309,8 @@ impl<const D: usize> Simulation<D> {
                 self.virial += b.virial;
                 self.energy_lost += b.energy_loss;
                 for k in [i, j] {
-                    let p = &mut self.predictions[k];
-                    p.last_collision = self.time;
-                    p.count += 1;
+                    self.predictions[k].last_collision = self.time;
+                    self.bodies[k].count += 1;
                 }
                 self.predict_pair(i, j);
                 Ok(())
@@ -1365,14 +1351,14 @@ impl<const D: usize> Simulation<D> {
             &bj.vel,
             self.mass.of(i),
             self.mass.of(j),
-            bi.diameter,
-            bj.diameter,
+            self.diameter.of(i),
+            self.diameter.of(j),
         );
         self.virial += m.virial;
         self.energy_lost += m.energy_loss;
         self.grid.remove(j);
         self.alive[j] = false;
-        self.predictions[j].count += 1;
+        self.bodies[j].count += 1;
         self.queue.update(j, f64::INFINITY);
         self.n_alive -= 1;
         let pos = add_scaled(&bi.pos, 1.0, &m.offset_from_i).map(|x| x.rem_euclid(self.box_len));
@@ -1380,11 +1366,11 @@ impl<const D: usize> Simulation<D> {
             pos,
             vel: m.velocity,
             time: self.time,
-            diameter: m.diameter,
+            count: bi.count + 1,
         };
         self.mass.set(i, m.mass);
+        self.diameter.set(i, m.diameter);
         self.predictions[i].last_collision = self.time;
-        self.predictions[i].count += 1;
         self.max_diameter = self.max_diameter.max(m.diameter);
         self.check_size()?;
         if m.diameter > self.grid.side {
@@ -1397,7 +1383,7 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn overlap_depth(&self, i: usize, k: usize) -> f64 {
-        let contact = 0.5 * (self.bodies[i].diameter + self.bodies[k].diameter);
+        let contact = self.contact(i, k);
         let limit = contact * contact * (1.0 - OVERLAP_TOLERANCE);
         limit - norm2(&self.separation_now(i, k))
     }
@@ -1438,6 +1424,7 @@ impl<const D: usize> Simulation<D> {
         // In place, so that memory never holds a second copy of an array.
         keep_alive(&mut self.bodies, &self.alive);
         self.mass.keep_alive(&self.alive);
+        self.diameter.keep_alive(&self.alive);
         keep_alive(&mut self.predictions, &self.alive);
         let live = self.bodies.len();
         self.keep_first(live);
@@ -1445,9 +1432,7 @@ impl<const D: usize> Simulation<D> {
         for b in &mut self.bodies {
             b.pos = add_scaled(&b.pos, now - b.time, &b.vel).map(|x| x.rem_euclid(box_len));
             b.time = now;
-        }
-        for p in &mut self.predictions {
-            p.count = 0;
+            b.count = 0;
         }
         self.n_alive = live;
         self.build_grid();
@@ -1459,6 +1444,7 @@ impl<const D: usize> Simulation<D> {
     fn keep_first(&mut self, live: usize) {
         shorten(&mut self.bodies, live);
         self.mass.shorten(live);
+        self.diameter.shorten(live);
         shorten(&mut self.predictions, live);
         shorten(&mut self.alive, live);
         self.alive.fill(true);
@@ -1540,6 +1526,7 @@ impl<const D: usize> Simulation<D> {
     pub fn bytes(&self) -> usize {
         self.bodies.capacity() * std::mem::size_of::<Body<D>>()
             + self.mass.bytes()
+            + self.diameter.bytes()
             + self.alive.capacity()
             + self.predictions.capacity() * std::mem::size_of::<Prediction>()
             + self.grid.bytes()
@@ -1547,70 +1534,85 @@ impl<const D: usize> Simulation<D> {
     }
 }
 
-/// The particles' masses. A granular gas never changes them and starts them equal: one value
-/// then serves all, sparing 8 bytes per particle and, at every collision, a read of the
-/// partner's. Aggregation, whose merges make them differ, keeps one per particle.
+/// A value of every particle, mass or diameter. A granular gas never changes them, and mostly
+/// starts them equal: one value then serves all, sparing 8 bytes per particle and, at every
+/// collision or candidate timed, a read of the partner's; the filter then takes the contact
+/// distance of equal spheres as it is, 0.5 (σ + σ) = σ bit for bit. Aggregation, whose merges
+/// make them differ, keeps one per particle.
 #[derive(Clone, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
-enum Masses {
+enum PerParticle {
     Equal(f64),
     Each(Vec<f64>),
 }
 
-impl Masses {
-    fn new<const D: usize>(particles: &[Particle<D>], rule: CollisionRule) -> Self {
-        let first = particles.first().map_or(1.0, |p| p.mass);
-        if rule != CollisionRule::Merge && particles.iter().all(|p| p.mass == first) {
-            Masses::Equal(first)
+impl PerParticle {
+    fn new(values: impl Iterator<Item = f64> + Clone, rule: CollisionRule) -> Self {
+        let first = values.clone().next().unwrap_or(1.0);
+        if rule != CollisionRule::Merge && values.clone().all(|v| v == first) {
+            PerParticle::Equal(first)
         } else {
-            Masses::Each(particles.iter().map(|p| p.mass).collect())
+            PerParticle::Each(values.collect())
         }
     }
 
     #[inline(always)]
     fn of(&self, i: usize) -> f64 {
         match self {
-            Masses::Equal(mass) => *mass,
-            Masses::Each(masses) => masses[i],
+            PerParticle::Equal(value) => *value,
+            PerParticle::Each(values) => values[i],
         }
     }
 
-    fn set(&mut self, i: usize, mass: f64) {
+    /// Every particle's value, unless one serves all.
+    #[inline(always)]
+    fn each(&self) -> Option<&[f64]> {
         match self {
-            Masses::Each(masses) => masses[i] = mass,
-            Masses::Equal(_) => unreachable!("only merges change masses, and merging keeps each"),
+            PerParticle::Equal(_) => None,
+            PerParticle::Each(values) => Some(values),
         }
     }
 
-    /// Whether this can be the masses of `n` particles under `rule`.
+    fn set(&mut self, i: usize, value: f64) {
+        match self {
+            PerParticle::Each(values) => values[i] = value,
+            PerParticle::Equal(_) => {
+                unreachable!("only merges change a particle's value, and merging keeps each")
+            }
+        }
+    }
+
+    /// Whether this can be a value of `n` particles under `rule`.
     fn fits(&self, n: usize, rule: CollisionRule) -> bool {
         match self {
-            Masses::Equal(mass) => rule != CollisionRule::Merge && *mass > 0.0 && mass.is_finite(),
-            Masses::Each(masses) => masses.len() == n,
+            PerParticle::Equal(value) => {
+                rule != CollisionRule::Merge && *value > 0.0 && value.is_finite()
+            }
+            PerParticle::Each(values) => values.len() == n,
         }
     }
 
     fn swap(&mut self, i: usize, j: usize) {
-        if let Masses::Each(masses) = self {
-            masses.swap(i, j);
+        if let PerParticle::Each(values) = self {
+            values.swap(i, j);
         }
     }
 
     fn keep_alive(&mut self, alive: &[bool]) {
-        if let Masses::Each(masses) = self {
-            keep_alive(masses, alive);
+        if let PerParticle::Each(values) = self {
+            keep_alive(values, alive);
         }
     }
 
     fn shorten(&mut self, len: usize) {
-        if let Masses::Each(masses) = self {
-            shorten(masses, len);
+        if let PerParticle::Each(values) = self {
+            shorten(values, len);
         }
     }
 
     fn bytes(&self) -> usize {
         match self {
-            Masses::Equal(_) => 0,
-            Masses::Each(masses) => masses.capacity() * 8,
+            PerParticle::Equal(_) => 0,
+            PerParticle::Each(values) => values.capacity() * 8,
         }
     }
 }
@@ -1714,15 +1716,17 @@ mod tests {
     /// particle, and a state whose masses cannot be its own is refused.
     #[test]
     fn masses_are_stored_once_only_where_they_stay_equal() {
-        use super::{CollisionRule, Masses, Simulation};
+        use super::{CollisionRule, PerParticle, Simulation};
         let gas = gas();
         let equal = row(|_| 1.0, |_| 2.0);
         let unequal = row(|_| 1.0, |k| 1.0 + k);
-        assert_eq!(Masses::new(&equal, gas), Masses::Equal(2.0));
-        assert!(matches!(Masses::new(&unequal, gas), Masses::Each(m) if m.len() == 8));
+        let masses =
+            |row: &[super::Particle<1>], rule| PerParticle::new(row.iter().map(|p| p.mass), rule);
+        assert_eq!(masses(&equal, gas), PerParticle::Equal(2.0));
+        assert!(matches!(masses(&unequal, gas), PerParticle::Each(m) if m.len() == 8));
         assert!(matches!(
-            Masses::new(&equal, CollisionRule::Merge),
-            Masses::Each(_)
+            masses(&equal, CollisionRule::Merge),
+            PerParticle::Each(_)
         ));
         let mut sim = Simulation::from_particles(20.0, gas, equal).unwrap();
         assert_eq!(sim.total_mass(), 16.0);
@@ -1743,23 +1747,27 @@ mod tests {
         assert_eq!(sim.counters().collisions, 7);
     }
 
-    /// Only a gas whose spheres are all alike takes the filter's equal-sphere path, and a state
-    /// that claims it with unequal spheres is refused.
+    /// Only a gas whose spheres are all alike stores one diameter (and takes the filter's
+    /// equal-sphere path), and a state whose one diameter is not its largest is refused.
     #[test]
-    fn only_a_gas_of_equal_spheres_is_marked_equal() {
-        use super::{CollisionRule, Simulation};
+    fn only_a_gas_of_equal_spheres_stores_one_diameter() {
+        use super::{CollisionRule, PerParticle, Simulation};
         let gas = gas();
         let equal = || row(|_| 1.0, |_| 1.0);
         let unequal = row(|k| 1.0 + 0.1 * k, |_| 1.0);
         let build = |rule, particles| Simulation::from_particles(20.0, rule, particles).unwrap();
-        assert!(build(gas, equal()).equal_diameters);
-        assert!(!build(gas, unequal).equal_diameters);
-        assert!(!build(CollisionRule::Merge, equal()).equal_diameters);
+        assert_eq!(build(gas, equal()).diameter, PerParticle::Equal(1.0));
+        assert!(matches!(build(gas, unequal).diameter, PerParticle::Each(d) if d.len() == 8));
+        assert!(matches!(
+            build(CollisionRule::Merge, equal()).diameter,
+            PerParticle::Each(_)
+        ));
         let mut sim = build(gas, equal());
-        sim.bodies[3].diameter = 1.1;
+        assert!(sim.validate().is_ok());
+        sim.max_diameter = 1.1;
         assert_eq!(
             sim.validate().unwrap_err(),
-            "the spheres are said to be equal but are not"
+            "the spheres are said to be equal but their size is not the largest"
         );
     }
 
@@ -1842,7 +1850,7 @@ mod tests {
                         }
                         // The equal-sphere variants only where all are (the gas): elsewhere
                         // they would take the wrong contact distance.
-                        match (wraps, sim.equal_diameters) {
+                        match (wraps, matches!(sim.diameter, super::PerParticle::Equal(_))) {
                             (true, true) => {
                                 flavour!(true, true);
                                 flavour!(true, false);
