@@ -359,6 +359,16 @@ impl<const D: usize> Simulation<D> {
         {
             return Err("a prediction names a particle that does not exist".into());
         }
+        // The step takes a prediction for valid without asking whether the partner is alive.
+        if self.live().any(|i| {
+            let p = &self.predictions[i];
+            let j = p.partner as usize;
+            !self.alive[j]
+                && p.collision_time < f64::INFINITY
+                && self.bodies[j].count == p.partner_count
+        }) {
+            return Err("a prediction names a merged-away partner as if it were alive".into());
+        }
         if !self.grid.is_consistent(n, &self.alive) {
             return Err("the cell lists are inconsistent".into());
         }
@@ -621,7 +631,11 @@ impl<const D: usize> Simulation<D> {
                 prefetch(&self.grid.coord, j);
                 self.queue.prefetch_entry(j);
             }
-            if self.alive[j] && self.bodies[j].count == p.partner_count {
+            // A merged-away partner fails the check too: its merge counted as a collision, and
+            // no prediction made since can name it (it left the cells). Asking whether it is
+            // alive read a line that nothing had asked for: 3.7% of the samples at φ = 0.1.
+            if self.bodies[j].count == p.partner_count {
+                debug_assert!(self.alive[j], "particle {i}'s partner {j} merged away");
                 self.collide(i, j)
             } else {
                 self.counters.stale_events += 1;
