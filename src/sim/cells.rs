@@ -85,6 +85,17 @@ fn head_word(first: u32, count: u32) -> u32 {
 /// 4 along every axis in 1D and 2D. A block's 16 heads are one cache line.
 const BLOCK_3D: [usize; 3] = [4, 2, 2];
 
+/// A particle's place in the cell lists: its cell's coordinates and the next member of that
+/// cell ([`NONE`] after the last), side by side in one record: each event of the particle
+/// reads both (its cell set, and its link, which a walk reads where a member has none to
+/// follow), and a crossing writes both.
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Place<const D: usize> {
+    #[serde(with = "super::serde_arrays::array")]
+    pub coord: [u32; D],
+    pub next: u32,
+}
+
 /// Up to 3^3 neighbouring cell indices.
 pub type CellSet = ([u32; 27], usize);
 
@@ -95,12 +106,10 @@ pub struct Grid<const D: usize> {
     box_len: f64,
     /// Per cell: its first member and its member count (see [`INDEX_BITS`]).
     head: Vec<u32>,
-    /// Per particle: the next member of its cell, [`NONE`] after the last. Singly linked: most
-    /// cells hold one particle or none, so a removal rarely walks, and a back link would be one
-    /// more cache line to read and write at every crossing.
-    pub next: Vec<u32>,
-    #[serde(with = "super::serde_arrays::flat")]
-    pub coord: Vec<[u32; D]>,
+    /// Per particle: its cell and its link. Singly linked: most cells hold one particle or
+    /// none, so a removal rarely walks, and a back link would be more to read and write at
+    /// every crossing.
+    pub places: Vec<Place<D>>,
     /// Per axis and coordinate (`axis * cells_per_side + c`): that axis's part of the index
     /// (see [`Self::axis_part`]) of the coordinates one before, at and one after `c`, wrapping
     /// round the box; empty in 1D (see [`Self::around`]). Every crossing and prediction builds
@@ -124,8 +133,13 @@ impl<const D: usize> Grid<D> {
                 Self::head_len(cells_per_side)
                     .expect("the cell count overflows the address range")
             ],
-            next: vec![NONE; capacity],
-            coord: vec![[0; D]; capacity],
+            places: vec![
+                Place {
+                    coord: [0; D],
+                    next: NONE
+                };
+                capacity
+            ],
         };
         grid.around = grid.parts_around();
         grid
@@ -202,6 +216,18 @@ impl<const D: usize> Grid<D> {
         })
     }
 
+    /// The cell coordinates of particle `i`.
+    #[inline(always)]
+    pub fn coord(&self, i: usize) -> &[u32; D] {
+        &self.places[i].coord
+    }
+
+    /// The member after `k` in its cell, [`NONE`] if it is the last.
+    #[inline(always)]
+    pub fn next(&self, k: usize) -> u32 {
+        self.places[k].next
+    }
+
     #[inline(always)]
     pub fn index(&self, coord: &[u32; D]) -> usize {
         (0..D).map(|k| self.around(k, coord[k])[1] as usize).sum()
@@ -267,7 +293,7 @@ impl<const D: usize> Grid<D> {
     pub fn members(&self, cell: usize) -> impl Iterator<Item = usize> + '_ {
         let (first, count) = self.list_start(cell);
         std::iter::successors((count != 0).then_some(first as usize), |&k| {
-            let next = self.next[k];
+            let next = self.next(k);
             (next != NONE).then_some(next as usize)
         })
     }
@@ -278,29 +304,31 @@ impl<const D: usize> Grid<D> {
 
     pub fn insert(&mut self, i: usize, coord: [u32; D]) {
         let cell = self.index(&coord);
-        self.coord[i] = coord;
         let (first, count) = self.list_start(cell);
-        self.next[i] = if count == 0 { NONE } else { first };
+        self.places[i] = Place {
+            coord,
+            next: if count == 0 { NONE } else { first },
+        };
         self.head[cell] = head_word(i as u32, count + 1);
     }
 
     pub fn remove(&mut self, i: usize) {
-        let cell = self.index(&self.coord[i]);
+        let cell = self.index(self.coord(i));
         let (mut first, count) = self.list_start(cell);
         // A lone member (most often) leaves an empty cell without a link read.
         if count == 1 {
             self.head[cell] = EMPTY;
             return;
         }
-        let after = self.next[i];
+        let after = self.next(i);
         if first == i as u32 {
             first = after;
         } else {
             let before = self
                 .members(cell)
-                .find(|&k| self.next[k] == i as u32)
+                .find(|&k| self.next(k) == i as u32)
                 .expect("a particle is a member of its cell");
-            self.next[before] = after;
+            self.places[before].next = after;
         }
         self.head[cell] = head_word(first, count - 1);
         if count == COUNT_SATURATED {
@@ -421,11 +449,10 @@ impl<const D: usize> Grid<D> {
     /// Links the first `n` particles afresh from their coordinates (dropping any others), each
     /// cell's list in ascending order.
     pub fn relink(&mut self, n: usize) {
-        self.coord.truncate(n);
-        self.next.truncate(n);
+        self.places.truncate(n);
         self.head.fill(EMPTY);
         for i in (0..n).rev() {
-            self.insert(i, self.coord[i]);
+            self.insert(i, *self.coord(i));
         }
     }
 
@@ -435,21 +462,19 @@ impl<const D: usize> Grid<D> {
     pub fn is_consistent(&self, n: usize, alive: &[bool]) -> bool {
         if Self::head_len(self.cells_per_side) != Some(self.head.len())
             || self.around != self.parts_around()
-            || [self.next.len(), self.coord.len()] != [n; 2]
+            || self.places.len() != n
             || !(self.side > 0.0 && self.box_len > 0.0)
         {
             return false;
         }
         let in_range = |k: u32| k == NONE || (k as usize) < n;
-        if !self.next.iter().all(|&k| in_range(k)) {
-            return false;
-        }
-        if self
-            .coord
-            .iter()
-            .flatten()
-            .any(|&c| c as usize >= self.cells_per_side)
-        {
+        if self.places.iter().any(|place| {
+            !in_range(place.next)
+                || place
+                    .coord
+                    .iter()
+                    .any(|&c| c as usize >= self.cells_per_side)
+        }) {
             return false;
         }
         let mut seen = vec![false; n];
@@ -460,7 +485,7 @@ impl<const D: usize> Grid<D> {
             }
             let mut members = 0;
             for i in self.members(cell) {
-                if seen[i] || self.index(&self.coord[i]) != cell {
+                if seen[i] || self.index(self.coord(i)) != cell {
                     return false;
                 }
                 seen[i] = true;
@@ -474,8 +499,8 @@ impl<const D: usize> Grid<D> {
     }
 
     pub fn bytes(&self) -> usize {
-        (self.head.capacity() + self.next.capacity()) * 4
-            + self.coord.capacity() * std::mem::size_of::<[u32; D]>()
+        self.head.capacity() * 4
+            + self.places.capacity() * std::mem::size_of::<Place<D>>()
             + self.around.capacity() * std::mem::size_of::<[u32; 3]>()
     }
 }
@@ -667,7 +692,7 @@ mod tests {
                 // What the scan does: a link is read only where one may follow.
                 let link = if cursor.has_next() {
                     links_read += 1;
-                    grid.next[k as usize]
+                    grid.next(k as usize)
                 } else {
                     NONE
                 };

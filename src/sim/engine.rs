@@ -591,7 +591,7 @@ impl<const D: usize> Simulation<D> {
             self.mass.swap(i, j);
             self.diameter.swap(i, j);
             self.predictions.swap(i, j);
-            self.grid.coord.swap(i, j);
+            self.grid.places.swap(i, j);
         });
         self.keep_first(live);
         self.grid.relink(live);
@@ -628,7 +628,7 @@ impl<const D: usize> Simulation<D> {
             // read of the partner's body.
             if self.prefetches() {
                 self.prefetch_body(j);
-                prefetch(&self.grid.coord, j);
+                prefetch(&self.grid.places, j);
                 self.queue.prefetch_entry(j);
             }
             // A merged-away partner fails the check too: its merge counted as a collision, and
@@ -662,13 +662,12 @@ impl<const D: usize> Simulation<D> {
     }
 
     /// Asks for what an event of particle `k` reads first of its own: its body, prediction,
-    /// cell coordinate and cell link (its queue entry is the queue's to ask for).
+    /// place in the cell lists (its queue entry is the queue's to ask for).
     #[inline(always)]
     fn prefetch_particle(&self, k: usize) {
         self.prefetch_body(k);
         prefetch(&self.predictions, k);
-        prefetch(&self.grid.coord, k);
-        prefetch(&self.grid.next, k);
+        prefetch(&self.grid.places, k);
     }
 
     /// Whether asking for cache lines ahead pays (see [`PREFETCH_MIN_PARTICLES`]).
@@ -704,7 +703,7 @@ impl<const D: usize> Simulation<D> {
         if t == f64::INFINITY || self.grid.is_single_cell() || !self.prefetches() {
             return;
         }
-        let coord = &self.grid.coord[n];
+        let coord = self.grid.coord(n);
         if t < self.predictions[n].collision_time {
             let (axis, forward, destination) = self.crossing_destination(n);
             self.grid.prefetch_head(coord);
@@ -724,7 +723,7 @@ impl<const D: usize> Simulation<D> {
     fn crossing_destination(&self, i: usize) -> (usize, bool, [u32; D]) {
         let code = self.predictions[i].crossing;
         let (axis, forward) = ((code / 2) as usize, code % 2 == 1);
-        let coord = self.grid.coord[i];
+        let coord = *self.grid.coord(i);
         // Each element chosen, not the one at `axis` overwritten: a store at a run-time index
         // into the copy, read back whole, could not be forwarded from the store buffer (3% of
         // the samples at 3D φ = 0.1 stalled on that read).
@@ -809,7 +808,7 @@ impl<const D: usize> Simulation<D> {
     }
 
     fn for_each_neighbour(&self, i: usize, mut f: impl FnMut(usize)) {
-        let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
+        let (cells, len) = self.grid.neighbourhood(self.grid.coord(i));
         self.for_each_in_cells(&cells[..len], |k| {
             if k != i {
                 f(k)
@@ -882,7 +881,9 @@ impl<const D: usize> Simulation<D> {
                 scan.count += (k as usize != i) as usize;
                 // Where none follow, a read of i's own link, in cache, stands in for k's.
                 let more = cursor.has_next();
-                let link = self.grid.next[select_unpredictable(more, k, i as u32) as usize];
+                let link = self
+                    .grid
+                    .next(select_unpredictable(more, k, i as u32) as usize);
                 let next = cursor.advance(link);
                 cursors[still] = next;
                 still += next.is_live() as usize;
@@ -911,7 +912,7 @@ impl<const D: usize> Simulation<D> {
             return;
         }
         match (
-            self.grid.wraps_around(&self.grid.coord[i]),
+            self.grid.wraps_around(self.grid.coord(i)),
             matches!(self.diameter, PerParticle::Equal(_)),
         ) {
             (true, true) => self.time_chunk::<true, true>(scan, len),
@@ -1149,7 +1150,7 @@ impl<const D: usize> Simulation<D> {
             let dt = 0.25 * self.box_len / speed;
             return ((b.time + dt).max(self.time), 0);
         }
-        let coord = &self.grid.coord[i];
+        let coord = self.grid.coord(i);
         let (mut best, mut code) = (f64::INFINITY, 0u8);
         for (k, &c) in coord.iter().enumerate() {
             let v = b.vel[k];
@@ -1189,12 +1190,12 @@ impl<const D: usize> Simulation<D> {
     /// `j`'s old event leaves, whose list its refiling walks, is asked for before `i`'s walk and
     /// the list's first entry after `i`'s timing.
     fn predict_pair(&mut self, i: usize, j: usize) {
-        let (cells_j, len_j) = self.grid.neighbourhood(&self.grid.coord[j]);
+        let (cells_j, len_j) = self.grid.neighbourhood(self.grid.coord(j));
         if self.prefetches() {
             self.grid.prefetch_heads(&(cells_j, len_j));
             self.queue.prefetch_bucket_of(j);
         }
-        let (cells_i, len_i) = self.grid.neighbourhood(&self.grid.coord[i]);
+        let (cells_i, len_i) = self.grid.neighbourhood(self.grid.coord(i));
         self.clear_prediction(i);
         let mut scan_i = self.begin_scan(i);
         self.walk(&mut scan_i, &cells_i[..len_i]);
@@ -1221,7 +1222,7 @@ impl<const D: usize> Simulation<D> {
     /// [`Self::scan_cells`].
     #[must_use]
     fn rescan(&mut self, i: usize) -> bool {
-        let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
+        let (cells, len) = self.grid.neighbourhood(self.grid.coord(i));
         self.clear_prediction(i);
         self.scan_cells(i, &cells[..len])
     }
@@ -1271,7 +1272,7 @@ impl<const D: usize> Simulation<D> {
             return;
         }
         let (axis, forward, coord) = self.crossing_destination(i);
-        let (lower, upper) = self.grid.walls(self.grid.coord[i][axis]);
+        let (lower, upper) = self.grid.walls(self.grid.coord(i)[axis]);
         // Put the particle exactly on the wall it crosses, on the far side's coordinates.
         self.bodies[i].pos[axis] = match (forward, coord[axis]) {
             (true, 0) => 0.0,
@@ -1505,7 +1506,7 @@ impl<const D: usize> Simulation<D> {
             if !self.alive[i] {
                 continue;
             }
-            let (cells, len) = self.grid.neighbourhood(&self.grid.coord[i]);
+            let (cells, len) = self.grid.neighbourhood(self.grid.coord(i));
             if self.scan_cells(i, &cells[..len]) {
                 self.remember_partner_count(i);
             }

@@ -1,5 +1,5 @@
 //! serde support for the engine's `[T; D]` fields, which serde cannot derive for a generic D:
-//! an array is written as a sequence, a vector of arrays as one flat sequence.
+//! an array is written as a sequence.
 
 use serde::de::Error;
 use serde::{Deserialize, Deserializer, Serialize, Serializer};
@@ -25,29 +25,5 @@ pub mod array {
         deserializer: De,
     ) -> Result<[T; D], De::Error> {
         array_from(&Vec::<T>::deserialize(deserializer)?)
-    }
-}
-
-pub mod flat {
-    use super::*;
-
-    pub fn serialize<S: Serializer, T: Serialize, const D: usize>(
-        values: &[[T; D]],
-        serializer: S,
-    ) -> Result<S::Ok, S::Error> {
-        serializer.collect_seq(values.iter().flatten())
-    }
-
-    pub fn deserialize<'de, De: Deserializer<'de>, T: Deserialize<'de> + Copy, const D: usize>(
-        deserializer: De,
-    ) -> Result<Vec<[T; D]>, De::Error> {
-        let flat = Vec::<T>::deserialize(deserializer)?;
-        if D == 0 || flat.len() % D != 0 {
-            return Err(De::Error::invalid_length(
-                flat.len(),
-                &"a multiple of the dimension",
-            ));
-        }
-        flat.chunks_exact(D).map(array_from).collect()
     }
 }
