@@ -1762,6 +1762,27 @@ mod tests {
         assert_eq!(sim.counters().collisions, 7);
     }
 
+    /// A checkpoint whose prediction names a merged-away partner with its current collision
+    /// count, which the step would take for a collision with it, is refused.
+    #[test]
+    fn a_state_whose_prediction_names_a_merged_partner_as_current_is_refused() {
+        use super::{CollisionRule, Simulation};
+        let row = row(|_| 1.0, |_| 1.0);
+        let mut sim = Simulation::from_particles(20.0, CollisionRule::Merge, row).unwrap();
+        sim.advance_collisions(1).unwrap();
+        assert!(sim.validate().is_ok());
+        let merged = sim.alive.iter().position(|&alive| !alive).unwrap();
+        let live = sim.alive.iter().position(|&alive| alive).unwrap();
+        let p = &mut sim.predictions[live];
+        p.partner = merged as u32;
+        p.partner_count = sim.bodies[merged].count;
+        p.collision_time = sim.time + 1.0;
+        assert_eq!(
+            sim.validate().unwrap_err(),
+            "a prediction names a merged-away partner as if it were alive"
+        );
+    }
+
     /// Only a gas whose spheres are all alike stores one diameter (and takes the filter's
     /// equal-sphere path), and a state whose one diameter is not its largest is refused.
     #[test]
