@@ -624,8 +624,9 @@ impl<const D: usize> Simulation<D> {
             Ok(())
         } else {
             let j = p.partner as usize;
-            // Asked for before the staleness check, so that these misses overlap the check's
-            // read of the partner's body.
+            // The partner's cell record and queue entry, which a collision reads next, are asked
+            // for before the staleness check, so that their misses overlap the check's read of
+            // its body (asked for here too, only a few instructions before that read).
             if self.prefetches() {
                 self.prefetch_body(j);
                 prefetch(&self.grid.places, j);
