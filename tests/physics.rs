@@ -69,6 +69,9 @@ fn elastic_dynamics_conserves_energy_and_momentum_to_round_off() {
 }
 
 /// Virial pressure and collision frequency of the elastic gas against the equation of state.
+/// The dilute cases run on cells wider than a diameter (2D φ = 0.1: 1.54σ, 3D φ = 0.05: 1.51σ,
+/// from the engine's occupancy rule for elastic gases), where a missed neighbour would show as
+/// too few collisions.
 #[test]
 fn equation_of_state_and_collision_frequency() {
     fn check<const D: usize>(phi: f64) {
@@ -111,6 +114,8 @@ fn equation_of_state_and_collision_frequency() {
     check::<1>(0.3);
     check::<2>(0.3);
     check::<3>(0.3);
+    check::<2>(0.1);
+    check::<3>(0.05);
 }
 
 #[test]

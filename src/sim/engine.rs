@@ -148,6 +148,14 @@ const STALL_EVENTS: u64 = 10_000_000;
 /// rebuild with every prediction redone): at this size the regrids stay rare.
 const DENSITY_CELL_OCCUPANCY: f64 = 1.0;
 
+/// Mean occupancy below which an elastic gas in 2D or 3D gets cells wider than a diameter (see
+/// `build_grid`): 3D φ < 0.157, 2D φ < 0.236. Against cells of side σ, N = 10⁵: 3D φ = 0.1
+/// (1.17σ, 3.54 events per collision against 3.87) 1.011 against 0.989 in 10 rotated rounds of
+/// `clump bench --only 3d-elastic-phi0.1` (fastest in 6); 3D φ = 0.05 (1.47σ, events −26%) +34%,
+/// −20%, +20% and 2D φ = 0.1 (1.54σ, events −29%) +7%, +21%, +11% in pairs of runs to t = 30
+/// and 40. Cells of occupancy 0.16 to 0.55 did about as well there, within this VM's noise.
+const ELASTIC_CELL_OCCUPANCY: f64 = 0.3;
+
 /// Two spheres closer than their contact distance by more than this fraction overlap (after a
 /// merge); below it the difference is round-off.
 const OVERLAP_TOLERANCE: f64 = 1e-12;
@@ -1471,21 +1479,25 @@ impl<const D: usize> Simulation<D> {
     fn build_grid(&mut self) {
         self.counters.grid_rebuilds += 1;
         self.n_at_regrid = self.n_alive;
-        // With fixed sizes in 2D and 3D the smallest legal cell (the largest contact distance)
-        // is the fastest: fewer candidates per prediction outweigh the extra crossings, at every
-        // density measured (3D φ = 0.3: +22%, φ = 0.1: +40% against cells of unit occupancy). In
-        // 1D a neighbourhood is three cells, and with cells of side σ 3.3 of the 4.3 events per
-        // collision are crossings (φ = 0.3); cells sized by density are faster there. Growing
+        // Cells are at least as wide as the largest contact distance, and wider where they
+        // would hold few particles on average. In 2D and 3D the smallest legal cell is the
+        // fastest down to a mean occupancy of about [`ELASTIC_CELL_OCCUPANCY`] (3D φ = 0.3: +22%,
+        // φ = 0.1: +40% against cells of unit occupancy); below it crossings dominate (3D φ =
+        // 0.05: 7.3 events per collision) and fewer of them pay for more candidates. Only an
+        // elastic gas stays as uniform as its mean density says: an inelastic one clusters, and
+        // cells sized for the dilute mean slowed its clustered state (2D, e = 0.8, φ = 0.08, to
+        // t = 10⁴: 1.7σ against σ, −20% per collision), so it keeps the smallest. In 1D a
+        // neighbourhood is three cells, and with cells of side σ 3.3 of the 4.3 events per
+        // collision are crossings (φ = 0.3); cells of unit occupancy are faster there. Growing
         // spheres get room to grow.
-        let side = match self.rule {
-            CollisionRule::Restitution { .. } if D > 1 => self.max_diameter,
-            _ => {
-                let volume = self.box_len.powi(D as i32);
-                let spacing = (DENSITY_CELL_OCCUPANCY * volume / self.n_alive.max(1) as f64)
-                    .powf(1.0 / D as f64);
-                self.max_diameter.max(spacing)
-            }
+        let occupancy = match self.rule {
+            CollisionRule::Restitution { e, .. } if D > 1 && e < 1.0 => 0.0,
+            CollisionRule::Restitution { .. } if D > 1 => ELASTIC_CELL_OCCUPANCY,
+            _ => DENSITY_CELL_OCCUPANCY,
         };
+        let volume = self.box_len.powi(D as i32);
+        let spacing = (occupancy * volume / self.n_alive.max(1) as f64).powf(1.0 / D as f64);
+        let side = self.max_diameter.max(spacing);
         // The old grid is freed first, so that memory never holds both.
         self.grid = Grid::new(self.box_len, self.box_len, 0);
         self.grid = Grid::new(self.box_len, side, self.n_alive);
