@@ -1479,17 +1479,16 @@ impl<const D: usize> Simulation<D> {
     fn build_grid(&mut self) {
         self.counters.grid_rebuilds += 1;
         self.n_at_regrid = self.n_alive;
-        // Cells are at least as wide as the largest contact distance, and wider where they
-        // would hold few particles on average. In 2D and 3D the smallest legal cell is the
-        // fastest down to a mean occupancy of about [`ELASTIC_CELL_OCCUPANCY`] (3D φ = 0.3: +22%,
-        // φ = 0.1: +40% against cells of unit occupancy); below it crossings dominate (3D φ =
-        // 0.05: 7.3 events per collision) and fewer of them pay for more candidates. Only an
-        // elastic gas stays as uniform as its mean density says: an inelastic one clusters, and
-        // cells sized for the dilute mean slowed its clustered state (2D, e = 0.8, φ = 0.08, to
-        // t = 10⁴: 1.7σ against σ, −20% per collision), so it keeps the smallest. In 1D a
-        // neighbourhood is three cells, and with cells of side σ 3.3 of the 4.3 events per
-        // collision are crossings (φ = 0.3); cells of unit occupancy are faster there. Growing
-        // spheres get room to grow.
+        // Cells are at least as wide as the largest contact distance. In 2D and 3D the narrowest
+        // are the fastest while they hold enough particles: fewer candidates per prediction
+        // outweigh the extra crossings (3D φ = 0.3: +22%, φ = 0.1: +40% against cells of unit
+        // occupancy). In a dilute elastic gas crossings dominate (3D φ = 0.05: 7.3 events per
+        // collision) and cells of a mean occupancy of [`ELASTIC_CELL_OCCUPANCY`] pay. An
+        // inelastic gas clusters, and cells sized for its dilute mean slowed its clustered state
+        // (2D, e = 0.8, φ = 0.08, to t = 10⁴: 1.7σ against σ, −20% per collision), so it keeps
+        // the narrowest. In 1D a neighbourhood is three cells, and with cells of side σ 3.3 of
+        // the 4.3 events per collision are crossings (φ = 0.3); cells of unit occupancy are
+        // faster there. Growing spheres get room to grow.
         let occupancy = match self.rule {
             CollisionRule::Restitution { e, .. } if D > 1 && e < 1.0 => 0.0,
             CollisionRule::Restitution { .. } if D > 1 => ELASTIC_CELL_OCCUPANCY,
