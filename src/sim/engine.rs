@@ -922,7 +922,7 @@ impl<const D: usize> Simulation<D> {
         }
         match (
             self.grid.wraps_around(self.grid.coord(i)),
-            matches!(self.diameter, PerParticle::Equal(_)),
+            self.diameter.each().is_none(),
         ) {
             (true, true) => self.time_chunk::<true, true>(scan, len),
             (true, false) => self.time_chunk::<true, false>(scan, len),
@@ -1898,7 +1898,7 @@ mod tests {
                         }
                         // The equal-sphere variants only where all are (the gas): elsewhere
                         // they would take the wrong contact distance.
-                        match (wraps, matches!(sim.diameter, super::PerParticle::Equal(_))) {
+                        match (wraps, sim.diameter.each().is_none()) {
                             (true, true) => {
                                 flavour!(true, true);
                                 flavour!(true, false);
