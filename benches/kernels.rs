@@ -4,7 +4,7 @@
 //! Whole-engine throughput is `clump bench`.
 
 use clump::observe::ClusterDefinition;
-use clump::observe::clusters::{find_clusters, unit_diameter_volume};
+use clump::observe::clusters::{ClusterSearch, find_clusters, unit_diameter_volume};
 use clump::observe::sensitivity::ClusterRow;
 use clump::sim::cells::Grid;
 use clump::sim::collide::{bounce, contact_time_before, merge};
@@ -121,8 +121,13 @@ fn cell_neighbourhood(bencher: Bencher) {
 /// A granular gas's snapshot at N = 10⁵, φ = 0.3: at the paper's thresholds about half its
 /// cells are dense.
 fn gas_snapshot(dim: usize) -> Snapshot {
+    gas_snapshot_at(dim, 0.3)
+}
+
+/// Spheres placed at random, N = 10⁵ at packing fraction `phi`.
+fn gas_snapshot_at(dim: usize, phi: f64) -> Snapshot {
     let n = 100_000;
-    let box_len = (n as f64 * unit_diameter_volume(dim) / 0.3).powf(1.0 / dim as f64);
+    let box_len = (n as f64 * unit_diameter_volume(dim) / phi).powf(1.0 / dim as f64);
     let mut rng = rng();
     let mut positions: Vec<[f32; 3]> = (0..n)
         .map(|_| {
@@ -156,10 +161,22 @@ fn cluster_search(bencher: Bencher, dim: usize) {
     bencher.bench(|| find_clusters(&snapshot, definition.phi_c, definition.cell));
 }
 
-/// The four variants of a sample's `clusters.csv` row (on the explorer's side thread).
-#[divan::bench(args = [2, 3])]
+/// A whole sample's search: the run's own definition and the four variants of `clusters.csv`
+/// (on the observer's thread), with the buffers kept from one sample to the next.
+#[divan::bench(args = [1, 2, 3])]
 fn cluster_row(bencher: Bencher, dim: usize) {
     let snapshot = gas_snapshot(dim);
     let definition = ClusterDefinition::paper(dim);
-    bencher.bench(|| ClusterRow::measure(&snapshot, &definition, 0.0));
+    let mut search = ClusterSearch::default();
+    bencher.bench_local(|| ClusterRow::measure(&mut search, &snapshot, &definition));
+}
+
+/// [`cluster_row`] for the 3D elastic gas at φ = 0.1 of `clump bench`'s whole runs, where the
+/// grid of half-diameter cells holds 42 cells per sphere.
+#[divan::bench]
+fn cluster_row_3d_phi_0_1(bencher: Bencher) {
+    let snapshot = gas_snapshot_at(3, 0.1);
+    let definition = ClusterDefinition::paper(3);
+    let mut search = ClusterSearch::default();
+    bencher.bench_local(|| ClusterRow::measure(&mut search, &snapshot, &definition));
 }

@@ -148,6 +148,10 @@ pub fn run_ensemble(
         }
         members.push((index, member, run, keep));
     }
+    // A run's cluster search takes a core of its own only where the runs leave one free.
+    let to_run = members.iter().filter(|(.., keep)| !keep).count();
+    let cores = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let observe_aside = to_run.min(rayon::current_num_threads()) < cores;
     let results: Vec<anyhow::Result<()>> = members
         .par_iter()
         .map(|(index, member, run, keep)| {
@@ -159,6 +163,7 @@ pub fn run_ensemble(
                 show_progress: false,
                 checkpoint_every,
                 run_index: Some(*index),
+                observe_aside,
             };
             let summary = run_plan_with(member, run, options)
                 .with_context(|| format!("run {} did not finish", run.display()))?;

@@ -14,7 +14,7 @@ use super::{ClusterArgs, ModelArgs, usage};
 use crate::io::preset::Preset;
 use crate::io::{TimeseriesWriter, checkpoint, write_json_atomically};
 use crate::observe::sensitivity::{CLUSTERS_FILE, ClusterRow, ClustersWriter};
-use crate::observe::{self, ClusterDefinition, Row, log_schedule};
+use crate::observe::{ClusterDefinition, Observation, Observer, Row, log_schedule};
 use crate::sim::{AnySimulation, Counters, Model, SimConfig, SimError};
 
 #[derive(Args, Clone, Debug)]
@@ -157,6 +157,8 @@ pub struct RunOptions {
     pub checkpoint_every: Option<Duration>,
     /// The run's index in an ensemble, recorded in summary.json.
     pub run_index: Option<u64>,
+    /// Search the granular gas's clusters on a thread of their own (see [`Observer`]).
+    pub observe_aside: bool,
 }
 
 impl RunArgs {
@@ -257,6 +259,7 @@ pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
         show_progress: !args.quiet && std::io::stderr().is_terminal(),
         checkpoint_every: Some(args.checkpoint_interval()?),
         run_index: None,
+        observe_aside: true,
     };
     install_stop_handler();
     if let Some(dir) = &args.resume {
@@ -292,6 +295,7 @@ pub fn run_plan(plan: &RunPlan, out: &Path, show_progress: bool) -> anyhow::Resu
             show_progress,
             checkpoint_every: None,
             run_index: None,
+            observe_aside: true,
         },
     )
 }
@@ -512,17 +516,51 @@ fn save_checkpoint(
     Ok(())
 }
 
+/// The files a run's samples go to.
+struct Outputs {
+    timeseries: TimeseriesWriter,
+    clusters: Option<ClustersWriter>,
+}
+
+impl Outputs {
+    fn write(&mut self, observations: impl IntoIterator<Item = Observation>) -> anyhow::Result<()> {
+        for o in observations {
+            self.timeseries.write(&o.row)?;
+            if let (Some(w), Some(row)) = (&mut self.clusters, &o.clusters) {
+                w.write(row)?;
+            }
+        }
+        Ok(())
+    }
+
+    /// Writes every sample taken so far, waiting for those still being measured, and records
+    /// the files' lengths in `progress`, as a checkpoint needs them.
+    fn settle(&mut self, observer: &mut Observer, progress: &mut Progress) -> anyhow::Result<()> {
+        self.write(observer.flush()?)?;
+        progress.csv_bytes = self.timeseries.bytes()?;
+        if let Some(w) = &self.clusters {
+            progress.clusters_bytes = w.bytes()?;
+        }
+        Ok(())
+    }
+}
+
 /// The sampling loop, from wherever `progress` says the run stands.
 fn drive(
     plan: &RunPlan,
     out: &Path,
     mut sim: AnySimulation,
     mut progress: Progress,
-    (mut writer, mut clusters_writer): (TimeseriesWriter, Option<ClustersWriter>),
+    (timeseries, clusters): (TimeseriesWriter, Option<ClustersWriter>),
     options: RunOptions,
 ) -> anyhow::Result<Summary> {
     let started = Instant::now();
     let mut last_checkpoint = Instant::now();
+    let mut outputs = Outputs {
+        timeseries,
+        clusters,
+    };
+    let mut observer = Observer::new(plan.sim.model, plan.clusters, options.observe_aside)?;
     let schedule = log_schedule(plan.t_first, plan.t_end, plan.samples_per_decade);
     let stops = merge_stops(&schedule, &plan.snapshots);
     let mut snapshot_writer = if plan.snapshots.is_empty() {
@@ -562,28 +600,24 @@ fn drive(
                 let e0 = *progress
                     .initial_energy
                     .get_or_insert_with(|| sim.measure().kinetic_energy);
-                // One snapshot serves the row and every cluster variant of clusters.csv.
-                let snapshot = clusters_writer.as_ref().map(|_| sim.snapshot());
-                let row = observe::measure_on(&sim, snapshot.as_ref(), &plan.clusters, e0);
-                writer.write(&row)?;
-                if let (Some(w), Some(s)) = (&mut clusters_writer, &snapshot) {
-                    w.write(&ClusterRow::measure(s, &plan.clusters, row.mean_mass))?;
-                }
+                observer.sample(&sim, e0)?;
+                outputs.write(observer.finished())?;
                 let drift = sim.energy_drift(e0);
                 if drift > ENERGY_WATCHDOG {
                     let why =
                         format!("energy bookkeeping drifted by {drift:.2e} of E0 by t = {t:.6e}");
-                    write_summary(plan, out, &sim, wall(&progress), Some(why.clone()), options)?;
+                    outputs.settle(&mut observer, &mut progress)?;
+                    let summary = Ending::new(&sim, &observer, wall(&progress), Some(why.clone()));
+                    write_summary(plan, out, summary, options)?;
                     anyhow::bail!(
                         "{why}; the run is stopped, its output kept (please report this)"
                     );
                 }
                 progress.next_stop += 1;
-                progress.csv_bytes = writer.bytes()?;
-                if let Some(w) = &clusters_writer {
-                    progress.clusters_bytes = w.bytes()?;
-                }
-                bar.set_message(format!("t = {t:.3e}, {} collisions", row.collisions));
+                bar.set_message(format!(
+                    "t = {t:.3e}, {} collisions",
+                    sim.counters().collisions
+                ));
                 bar.inc(1);
             }
             Ok(false) => {}
@@ -592,32 +626,27 @@ fn drive(
                 break;
             }
             Err(e) => {
-                write_summary(
-                    plan,
-                    out,
-                    &sim,
-                    wall(&progress),
-                    Some(e.to_string()),
-                    options,
-                )?;
+                outputs.settle(&mut observer, &mut progress)?;
+                let summary = Ending::new(&sim, &observer, wall(&progress), Some(e.to_string()));
+                write_summary(plan, out, summary, options)?;
                 return Err(e.into());
             }
         }
         if STOP_REQUESTED.load(Ordering::SeqCst) {
             bar.finish_and_clear();
+            outputs.settle(&mut observer, &mut progress)?;
             let saved = Progress {
                 wall_seconds: wall(&progress),
                 ..progress
             };
             save_checkpoint(plan, out, &sim, saved)?;
-            write_summary(
-                plan,
-                out,
+            let summary = Ending::new(
                 &sim,
+                &observer,
                 saved.wall_seconds,
                 Some(INTERRUPTED.into()),
-                options,
-            )?;
+            );
+            write_summary(plan, out, summary, options)?;
             return Err(Interrupted {
                 time: sim.time(),
                 dir: out.display().to_string(),
@@ -628,6 +657,8 @@ fn drive(
             .checkpoint_every
             .is_some_and(|every| last_checkpoint.elapsed() >= every)
         {
+            // The checkpoint holds every sample before its next stop, searched or not.
+            outputs.settle(&mut observer, &mut progress)?;
             save_checkpoint(
                 plan,
                 out,
@@ -640,6 +671,7 @@ fn drive(
             last_checkpoint = Instant::now();
         }
     }
+    outputs.settle(&mut observer, &mut progress)?;
     bar.finish_and_clear();
     // Members of an ensemble say so in the ensemble's progress line instead.
     if let (Some(reason), None) = (&stopped_early, options.run_index) {
@@ -651,7 +683,8 @@ fn drive(
             );
         }
     }
-    write_summary(plan, out, &sim, wall(&progress), stopped_early, options)
+    let summary = Ending::new(&sim, &observer, wall(&progress), stopped_early);
+    write_summary(plan, out, summary, options)
 }
 
 /// A time the run stops at: a sample of the time series, a snapshot, or both.
@@ -689,14 +722,43 @@ fn merge_stops(samples: &[f64], snapshots: &[f64]) -> Vec<Stop> {
     stops
 }
 
+/// How a run ended, as its summary records it.
+struct Ending<'a> {
+    sim: &'a AnySimulation,
+    /// Bytes of the engine and of the observer's copies of the particles.
+    bytes: usize,
+    wall_seconds: f64,
+    stopped_early: Option<String>,
+}
+
+impl<'a> Ending<'a> {
+    fn new(
+        sim: &'a AnySimulation,
+        observer: &Observer,
+        wall_seconds: f64,
+        stopped_early: Option<String>,
+    ) -> Self {
+        Self {
+            sim,
+            bytes: sim.bytes() + observer.bytes(),
+            wall_seconds,
+            stopped_early,
+        }
+    }
+}
+
 fn write_summary(
     plan: &RunPlan,
     out: &Path,
-    sim: &AnySimulation,
-    wall_seconds: f64,
-    stopped_early: Option<String>,
+    ending: Ending,
     options: RunOptions,
 ) -> anyhow::Result<Summary> {
+    let Ending {
+        sim,
+        bytes,
+        wall_seconds,
+        stopped_early,
+    } = ending;
     let counters = sim.counters();
     let summary = Summary {
         program: "clump",
@@ -710,7 +772,7 @@ fn write_summary(
         collisions_per_second: counters.collisions as f64 / wall_seconds.max(1e-9),
         final_time: sim.time(),
         final_particles: sim.measure().n_particles,
-        bytes_per_particle: sim.bytes() as f64 / plan.sim.n as f64,
+        bytes_per_particle: bytes as f64 / plan.sim.n as f64,
         stopped_early,
         run_index: options.run_index,
     };

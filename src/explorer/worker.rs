@@ -15,10 +15,10 @@ use std::time::{Duration, Instant};
 use super::channel::{Publisher, Subscriber, triple_buffer};
 use crate::cli::run::{Handover, write_resumable};
 use crate::observe::sensitivity::ClusterRow;
-use crate::observe::{self, ClusterDefinition, Row};
+use crate::observe::{self, ClusterDefinition, Observation, Observer, Row};
 use crate::render::spacetime::RodRow;
 use crate::render::{Camera2d, Coloring};
-use crate::sim::{AnySimulation, Counters, Measurements, Model, SimConfig};
+use crate::sim::{AnySimulation, Counters, Measurements, SimConfig};
 use crate::snapshot::Snapshot;
 
 /// How fast simulated time runs.
@@ -256,82 +256,40 @@ struct Session {
     /// Index of the next scheduled sample: -1 for t = 0, then k for t_first · 10^(k / per_decade).
     next_sample: i64,
     /// The scheduled samples so far, and for the granular gas the rows of clusters.csv at the
-    /// same times (measured aside): what a checkpoint export writes as `clump run` would have.
+    /// same times: what a checkpoint export writes as `clump run` would have.
     rows: Vec<Row>,
-    cluster_log: Option<ClusterLog>,
+    cluster_rows: Vec<ClusterRow>,
+    /// Takes the scheduled samples, as `clump run` does: the cluster search on its own thread.
+    observer: Observer,
     /// Wall time spent advancing the system.
     busy: Duration,
     /// The space-time diagram's clock (1D only).
     spacetime: Option<SpacetimeClock>,
 }
 
-/// Memory the snapshots waiting for their clusters.csv row may hold when the measuring thread
-/// falls behind (the simulation then waits for it). The early log-spaced samples come faster
-/// than a row is measured at 10⁵ particles and more; later ones far slower, so the backlog
-/// drains.
-const CLUSTER_QUEUE_BYTES: usize = 64 << 20;
-
-/// What a queued snapshot holds per particle: position, diameter and mass (no velocity).
-const CLUSTER_JOB_BYTES_PER_PARTICLE: usize = 20;
-
-/// The rows of clusters.csv, measured on a thread of their own: the four variants of a row
-/// cost six times the time-series row's search (27 ms against 4.4 ms for 100,000 discs,
-/// `cargo bench --bench kernels -- cluster`), which the simulation thread should not pay for
-/// an export that may never come.
-struct ClusterLog {
-    jobs: mpsc::SyncSender<(Snapshot, f64)>,
-    results: Receiver<ClusterRow>,
-    rows: Vec<ClusterRow>,
-    sent: usize,
+impl Session {
+    /// Moves the samples the observer has finished to the rows; with `wait`, every one taken.
+    fn take_finished(&mut self, wait: bool) -> Result<(), String> {
+        let finished: Vec<Observation> = if wait {
+            self.observer.flush().map_err(|e| e.to_string())?
+        } else {
+            self.observer.finished().collect()
+        };
+        for o in finished {
+            self.rows.push(o.row);
+            self.cluster_rows.extend(o.clusters);
+        }
+        Ok(())
+    }
 }
 
-impl ClusterLog {
-    /// The thread ends once the log is dropped, after the search in progress.
-    fn spawn(clusters: ClusterDefinition, particles: usize) -> std::io::Result<Self> {
-        let capacity = CLUSTER_QUEUE_BYTES / (particles.max(1) * CLUSTER_JOB_BYTES_PER_PARTICLE);
-        let (jobs, queue) = mpsc::sync_channel::<(Snapshot, f64)>(capacity.max(1));
-        let (done, results) = mpsc::channel();
-        std::thread::Builder::new()
-            .name("clump clusters".into())
-            .spawn(move || {
-                for (snapshot, mean_mass) in queue {
-                    let row = ClusterRow::measure(&snapshot, &clusters, mean_mass);
-                    if done.send(row).is_err() {
-                        return;
-                    }
-                }
-            })?;
-        Ok(Self {
-            jobs,
-            results,
-            rows: Vec::new(),
-            sent: 0,
-        })
-    }
-
-    /// Queues the row of a sample (waiting while [`CLUSTER_QUEUE_BYTES`] are queued already).
-    fn push(&mut self, snapshot: Snapshot, mean_mass: f64) {
-        let job = Snapshot {
-            velocities: Vec::new(),
-            ..snapshot
-        };
-        if self.jobs.send((job, mean_mass)).is_ok() {
-            self.sent += 1;
-        }
-        self.rows.extend(self.results.try_iter());
-    }
-
-    /// Every row queued so far, waiting for those still being measured.
-    fn rows(&mut self) -> Result<&[ClusterRow], String> {
-        while self.rows.len() < self.sent {
-            let row = self
-                .results
-                .recv()
-                .map_err(|_| "the clusters.csv rows could not be measured".to_string())?;
-            self.rows.push(row);
-        }
-        Ok(&self.rows)
-    }
+/// The observer of a run of `config`: the cluster search on a thread of its own, or inline if
+/// no thread can be had.
+fn observer(config: &SimConfig) -> Observer {
+    let definition = ClusterDefinition::paper(config.dim);
+    Observer::new(config.model, definition, true)
+        .or_else(|_| Observer::new(config.model, definition, false))
+        .expect("an observer that searches inline starts no thread")
 }
 
 /// When the next space-time row is due: at `next · dt` after the diagram's first row, which is
@@ -459,7 +417,8 @@ impl Looper {
             let busy = self.session.is_some()
                 && (self.state == RunState::Running || self.step_until.is_some());
             if !busy {
-                // Nothing to do until told otherwise.
+                // Nothing to do until told otherwise, once the samples taken are reported.
+                self.report_samples(true);
                 match self.commands.recv() {
                     Ok(command) => self.apply(command),
                     Err(_) => return,
@@ -557,12 +516,8 @@ impl Looper {
                     initial_energy,
                     next_sample: -1,
                     rows: Vec::new(),
-                    // Without the thread an export says that clusters.csv is incomplete.
-                    cluster_log: (config.model == Model::Ggm)
-                        .then(|| {
-                            ClusterLog::spawn(ClusterDefinition::paper(config.dim), config.n).ok()
-                        })
-                        .flatten(),
+                    cluster_rows: Vec::new(),
+                    observer: observer(&config),
                     busy: Duration::ZERO,
                 });
                 self.state = if running {
@@ -682,25 +637,35 @@ impl Looper {
     }
 
     /// Takes the scheduled samples whose time has come (the clock stands exactly on one after a
-    /// batch that was cut there).
+    /// batch that was cut there), and reports those finished.
     fn sample_due(&mut self) {
         let Some(session) = &mut self.session else {
             return;
         };
         while scheduled_time(session.next_sample, &self.options) <= session.sim.time() {
-            // As `clump run` samples: one snapshot serves the row and clusters.csv's row.
-            let snapshot = (session.config.model == Model::Ggm).then(|| session.sim.snapshot());
-            let row = observe::measure_on(
-                &session.sim,
-                snapshot.as_ref(),
-                &session.clusters,
-                session.initial_energy,
-            );
-            if let (Some(s), Some(log)) = (snapshot, &mut session.cluster_log) {
-                log.push(s, row.mean_mass);
+            if let Err(e) = session
+                .observer
+                .sample(&session.sim, session.initial_energy)
+            {
+                self.stop(e.to_string());
+                return;
             }
-            session.rows.push(row);
             session.next_sample += 1;
+        }
+        self.report_samples(false);
+    }
+
+    /// Reports the scheduled samples whose search is done; with `wait`, every one taken.
+    fn report_samples(&mut self, wait: bool) {
+        let Some(session) = &mut self.session else {
+            return;
+        };
+        let first = session.rows.len();
+        if let Err(e) = session.take_finished(wait) {
+            self.stop(e);
+            return;
+        }
+        for &row in &session.rows[first..] {
             let report = Report::Sample {
                 run: self.run,
                 row,
@@ -761,10 +726,7 @@ impl Looper {
         let Some(session) = &mut self.session else {
             return Err("there is no system to export".into());
         };
-        let cluster_rows = match &mut session.cluster_log {
-            Some(log) => log.rows()?,
-            None => &[],
-        };
+        session.take_finished(true)?;
         let t = session.sim.time();
         let dir = folder.join(format!("{prefix}-t{t:.4}-checkpoint"));
         let t_end = self
@@ -779,7 +741,7 @@ impl Looper {
             samples_per_decade: self.options.samples_per_decade,
             t_end,
             rows: &session.rows,
-            cluster_rows,
+            cluster_rows: &session.cluster_rows,
             initial_energy: session.initial_energy,
             wall_seconds: session.busy.as_secs_f64(),
         };

@@ -14,6 +14,17 @@
 //!    cluster's mass is the sum of its particles' masses; clusters holding no particle are dropped.
 //!
 //! The mean cluster mass is then (mass in clusters) / (number of clusters).
+//!
+//! How it is computed: the grid is never held whole. Particles are sorted by their cell's plane
+//! along the last axis (one counting sort), and the planes are swept in order with a window of
+//! three: each plane is binned and filtered along its own axes, the filter across planes combines
+//! the window, and the dense cells of the plane are labelled (runs along the first axis, joined
+//! to the rows and the plane before through a union–find over run labels) while the plane is in
+//! cache. Memory is O(N) plus a few planes, time O(N) plus one pass over the cells, and every
+//! threshold of one grid is labelled in the same sweep. The sums are taken in the recipe's order
+//! (particles in their order, the filter along the first axis, then the second, then the third;
+//! clusters in the order of their first cell), so that every digit is that of the recipe
+//! computed cell by cell over the whole grid.
 
 use crate::snapshot::Snapshot;
 
@@ -26,168 +37,286 @@ pub fn unit_diameter_volume(dim: usize) -> f64 {
     }
 }
 
-/// The coarse-grained packing-fraction field on a periodic grid.
-pub struct DensityGrid {
-    dim: usize,
-    cells_per_side: usize,
-    cell_side: f64,
-    phi: Vec<f32>,
-    /// The cell of every particle of the snapshot, in its order.
-    particle_cells: Vec<u32>,
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct ClusterStats {
+    pub count: usize,
+    pub mean_mass: f64,
+    pub mass_in_clusters: f64,
+    pub largest_mass: f64,
 }
 
-impl DensityGrid {
+/// Finds the clusters of `snapshot` by the recipe in the module documentation.
+pub fn find_clusters(snapshot: &Snapshot, phi_c: f64, target_cell: f64) -> ClusterStats {
+    ClusterSearch::default().clusters(snapshot, target_cell, &[phi_c])[0]
+}
+
+/// Local packing fraction at every particle (the value of the cell holding its centre).
+pub fn local_packing_fraction(snapshot: &Snapshot, target_cell: f64) -> Vec<f32> {
+    let mut phi = Vec::new();
+    ClusterSearch::default().sweep(snapshot, target_cell, &[], Some(&mut phi));
+    phi
+}
+
+/// The label of a cell that is not dense.
+const GAS: u32 = u32::MAX;
+
+/// The cluster grid of one cell size over one box, seen as planes along the last axis.
+#[derive(Clone, Copy, Debug)]
+struct Grid {
+    dim: usize,
+    /// Cells per side.
+    n: usize,
+    side: f64,
+    /// Axes within a plane: all but the last for d ≥ 2, the whole line in 1D.
+    plane_axes: usize,
+    /// Cells in a plane.
+    plane_len: usize,
+    /// Planes: `n` for d ≥ 2, one in 1D.
+    planes: usize,
+}
+
+impl Grid {
     /// `target_cell` is the smallest allowed cell side; the actual side divides the box evenly.
-    pub fn new(snapshot: &Snapshot, target_cell: f64) -> Self {
-        let dim = snapshot.dim;
-        let cells_per_side = ((snapshot.box_len / target_cell).floor() as usize).max(1);
-        let cell_side = snapshot.box_len / cells_per_side as f64;
-        let total = cells_per_side.pow(dim as u32);
+    fn new(dim: usize, box_len: f64, target_cell: f64) -> Self {
+        let n = ((box_len / target_cell).floor() as usize).max(1);
+        let plane_axes = (dim - 1).max(1);
+        let plane_len = n.pow(plane_axes as u32);
         assert!(
-            total <= u32::MAX as usize,
-            "{total} cells are more than a density grid indexes"
+            plane_len < GAS as usize,
+            "{plane_len} cells in a plane are more than a cluster grid indexes"
         );
-        let mut grid = Self {
+        Self {
             dim,
-            cells_per_side,
-            cell_side,
-            phi: Vec::new(),
-            particle_cells: Vec::with_capacity(snapshot.len()),
+            n,
+            side: box_len / n as f64,
+            plane_axes,
+            plane_len,
+            planes: if dim == 1 { 1 } else { n },
+        }
+    }
+
+    /// Rows of `n` cells along the first axis in a plane.
+    fn rows(&self) -> usize {
+        self.plane_len / self.n
+    }
+
+    /// The cell coordinate of `x` along one axis, periodically.
+    fn coordinate(&self, x: f32) -> usize {
+        let x = x as f64 / self.side;
+        // floor without the libm call: truncation, one lower for negative fractions.
+        let truncated = x as isize;
+        let c = truncated - ((truncated as f64) > x) as isize;
+        c.rem_euclid(self.n as isize) as usize
+    }
+
+    /// The plane holding `p`, and its cell within the plane.
+    fn locate(&self, p: [f32; 3]) -> (usize, u32) {
+        let in_plane = (0..self.plane_axes)
+            .rev()
+            .fold(0, |index, axis| index * self.n + self.coordinate(p[axis]));
+        let plane = if self.dim == 1 {
+            0
+        } else {
+            self.coordinate(p[self.dim - 1])
         };
-        // Volumes in units of the block's, so that the filtered field is φ itself; f32 as φ
-        // is kept, which halves the memory the passes stream through.
-        let unit = (unit_diameter_volume(dim) / (3.0 * cell_side).powi(dim as i32)) as f32;
-        let mut volume = vec![0.0f32; total];
-        for (p, &sigma) in snapshot.positions.iter().zip(&snapshot.diameters) {
-            let cell = grid.cell_of(*p);
-            grid.particle_cells.push(cell as u32);
-            volume[cell] += unit * sigma.powi(dim as i32);
-        }
-        let mut filtered = vec![0.0f32; total];
-        for axis in 0..dim {
-            grid.box_filter_along(&volume, &mut filtered, axis);
-            std::mem::swap(&mut volume, &mut filtered);
-        }
-        grid.phi = volume;
-        grid
+        (plane, in_plane as u32)
     }
+}
 
-    fn cell_of(&self, p: [f32; 3]) -> usize {
-        let n = self.cells_per_side as isize;
-        (0..self.dim).rev().fold(0, |index, axis| {
-            let x = p[axis] as f64 / self.cell_side;
-            // floor without the libm call: truncation, one lower for negative fractions.
-            let truncated = x as isize;
-            let c = truncated - ((truncated as f64) > x) as isize;
-            index * n as usize + c.rem_euclid(n) as usize
-        })
+/// `out[c] = values[c - 1] + values[c] + values[c + 1]` along `axis` of whole lines of `n`
+/// cells, periodically. With fewer than three cells per side the block wraps onto itself, and
+/// each cell counts once (scaled to three cells' worth, as a block of three would see the
+/// uniform row).
+fn box_filter_along(n: usize, axis: usize, values: &[f32], out: &mut [f32]) {
+    match n {
+        1 => out.iter_mut().zip(values).for_each(|(o, v)| *o = 3.0 * v),
+        2 => combine_along(n, axis, values, out, |_, here, next| 1.5 * (here + next)),
+        _ => combine_along(n, axis, values, out, |prev, here, next| prev + here + next),
     }
+}
 
-    /// The packing fraction at every particle of the snapshot the grid was built from.
-    pub fn phi_at_particles(&self) -> Vec<f32> {
-        self.particle_cells
-            .iter()
-            .map(|&c| self.phi[c as usize])
-            .collect()
-    }
-
-    pub fn len(&self) -> usize {
-        self.phi.len()
-    }
-
-    pub fn is_empty(&self) -> bool {
-        self.phi.is_empty()
-    }
-
-    /// Runs `visit(cell, next)` for every cell and its periodic neighbour one step forward
-    /// along `axis`. The grid is seen as `[outer][n][inner]` with `inner = n^axis`, so that
-    /// the inner loop runs over consecutive cells and no index needs a division.
-    fn for_each_step_along(&self, axis: usize, mut visit: impl FnMut(usize, usize)) {
-        let n = self.cells_per_side;
-        let inner = n.pow(axis as u32);
-        let line = n * inner;
-        for start in (0..n.pow(self.dim as u32)).step_by(line) {
-            for c in 0..n {
-                let here = start + c * inner;
-                let next = start + (c + 1) % n * inner;
-                for k in 0..inner {
-                    visit(here + k, next + k);
-                }
+/// `out[c] = combine(values[c - 1], values[c], values[c + 1])` along `axis`, periodically,
+/// over whole blocks of `n^axis` consecutive cells at a time, so that the loop vectorises; the
+/// first axis, whose blocks are single cells, runs along each line instead.
+fn combine_along(
+    n: usize,
+    axis: usize,
+    values: &[f32],
+    out: &mut [f32],
+    combine: impl Fn(f32, f32, f32) -> f32,
+) {
+    if axis == 0 {
+        for (line, o) in values.chunks_exact(n).zip(out.chunks_exact_mut(n)) {
+            o[0] = combine(line[n - 1], line[0], line[1]);
+            for (o, w) in o[1..n - 1].iter_mut().zip(line.windows(3)) {
+                *o = combine(w[0], w[1], w[2]);
             }
+            o[n - 1] = combine(line[n - 2], line[n - 1], line[0]);
+        }
+        return;
+    }
+    let inner = n.pow(axis as u32);
+    for (line, line_out) in values
+        .chunks_exact(n * inner)
+        .zip(out.chunks_exact_mut(n * inner))
+    {
+        for (c, block_out) in line_out.chunks_exact_mut(inner).enumerate() {
+            let block = |c: usize| &line[c * inner..(c + 1) * inner];
+            let (prev, here, next) = (block((c + n - 1) % n), block(c), block((c + 1) % n));
+            combine_blocks(prev, here, next, block_out, &combine);
         }
     }
+}
 
-    /// `out[c] = values[c - 1] + values[c] + values[c + 1]` along `axis`, periodically. With
-    /// fewer than three cells per side the block wraps onto itself, and each cell counts once
-    /// (scaled to three cells' worth, as a block of three would see the uniform row).
-    fn box_filter_along(&self, values: &[f32], out: &mut [f32], axis: usize) {
-        match self.cells_per_side {
-            1 => out.iter_mut().zip(values).for_each(|(o, v)| *o = 3.0 * v),
-            2 => self.combine_along(values, out, axis, |_, here, next| 1.5 * (here + next)),
-            _ => self.combine_along(values, out, axis, |prev, here, next| prev + here + next),
+fn combine_blocks(
+    prev: &[f32],
+    here: &[f32],
+    next: &[f32],
+    out: &mut [f32],
+    combine: impl Fn(f32, f32, f32) -> f32,
+) {
+    for (((o, &p), &h), &x) in out.iter_mut().zip(prev).zip(here).zip(next) {
+        *o = combine(p, h, x);
+    }
+}
+
+/// The largest f32 at most `x`: an f32 `v` exceeds it exactly when `v as f64 > x`.
+fn largest_f32_at_most(x: f64) -> f32 {
+    let t = x as f32;
+    if t as f64 > x { t.next_down() } else { t }
+}
+
+/// The dense cells of one plane, labelled by runs along the first axis.
+#[derive(Default)]
+struct LabelPlane {
+    /// Each cell's run label, or [`GAS`].
+    cells: Vec<u32>,
+    /// Rows that may hold labels; the others are all [`GAS`].
+    written: Vec<bool>,
+    /// Whether the plane last labelled here has a dense cell.
+    any: bool,
+}
+
+/// The clusters of one threshold as the sweep builds them.
+#[derive(Default)]
+struct Labels {
+    /// A cell is dense when its φ exceeds this (the threshold, rounded down to an f32).
+    below: f32,
+    /// The union–find forest over run labels; a root is the smallest label of its cluster,
+    /// which is the label of the cluster's first cell.
+    parent: Vec<u32>,
+    /// The first plane (kept for the periodic join with the last) and two that alternate.
+    planes: [LabelPlane; 3],
+    /// Each particle's label, in the snapshot's order, or [`GAS`].
+    particle: Vec<u32>,
+}
+
+impl Labels {
+    fn reset(&mut self, threshold: f64, grid: &Grid, particles: usize) {
+        self.below = largest_f32_at_most(threshold);
+        self.parent.clear();
+        for plane in &mut self.planes {
+            plane.cells.clear();
+            plane.cells.resize(grid.plane_len, GAS);
+            plane.written.clear();
+            plane.written.resize(grid.rows(), false);
+            plane.any = false;
         }
+        self.particle.clear();
+        self.particle.resize(particles, GAS);
     }
 
-    /// `out[c] = combine(values[c - 1], values[c], values[c + 1])` along `axis`, periodically,
-    /// over whole blocks of `n^axis` consecutive cells at a time, so that the loop vectorises.
-    fn combine_along(
-        &self,
-        values: &[f32],
-        out: &mut [f32],
-        axis: usize,
-        combine: impl Fn(f32, f32, f32) -> f32,
-    ) {
-        let n = self.cells_per_side;
-        let inner = n.pow(axis as u32);
-        for (line, line_out) in values
-            .chunks_exact(n * inner)
-            .zip(out.chunks_exact_mut(n * inner))
+    /// The slot of plane `z`: the first plane has its own, the others alternate.
+    fn slot(z: usize) -> usize {
+        if z == 0 { 0 } else { 1 + (z & 1) }
+    }
+
+    /// Labels the dense cells of plane `z` (φ in `phi`, or none dense if `None`) and joins them
+    /// within the plane and to plane `z − 1`.
+    fn label_plane(&mut self, grid: &Grid, z: usize, phi: Option<&[f32]>) {
+        let n = grid.n;
+        let slot = Self::slot(z);
+        let Some(phi) = phi else {
+            self.planes[slot].any = false;
+            return;
+        };
+        let below = self.below;
+        let plane = &mut self.planes[slot];
+        plane.any = false;
+        for (r, (row, cells)) in phi
+            .chunks_exact(n)
+            .zip(plane.cells.chunks_exact_mut(n))
+            .enumerate()
         {
-            for (c, block_out) in line_out.chunks_exact_mut(inner).enumerate() {
-                let block = |c: usize| &line[c * inner..(c + 1) * inner];
-                let (prev, here, next) = (block((c + n - 1) % n), block(c), block((c + 1) % n));
-                for (k, o) in block_out.iter_mut().enumerate() {
-                    *o = combine(prev[k], here[k], next[k]);
+            if !row.iter().fold(false, |any, &v| any | (v > below)) {
+                if plane.written[r] {
+                    cells.fill(GAS);
+                    plane.written[r] = false;
                 }
+                continue;
+            }
+            plane.written[r] = true;
+            plane.any = true;
+            let mut run = GAS;
+            for (cell, &v) in cells.iter_mut().zip(row) {
+                if v > below {
+                    if run == GAS {
+                        run = self.parent.len() as u32;
+                        self.parent.push(run);
+                    }
+                    *cell = run;
+                } else {
+                    run = GAS;
+                    *cell = GAS;
+                }
+            }
+            if n > 1 && cells[0] != GAS && cells[n - 1] != GAS {
+                union(&mut self.parent, cells[0], cells[n - 1]);
+            }
+        }
+        if !plane.any {
+            return;
+        }
+        let rows = grid.rows();
+        for r in 0..rows {
+            let next = (r + 1) % rows;
+            if next != r && plane.written[r] && plane.written[next] {
+                let (a, b) = (&plane.cells[r * n..][..n], &plane.cells[next * n..][..n]);
+                join_cells(&mut self.parent, a, b);
+            }
+        }
+        if z > 0 {
+            self.join_planes(grid, Self::slot(z - 1), slot);
+        }
+    }
+
+    /// Joins the dense cells of two planes that face each other.
+    fn join_planes(&mut self, grid: &Grid, a: usize, b: usize) {
+        let [first, second] = [&self.planes[a], &self.planes[b]];
+        if !(first.any && second.any) {
+            return;
+        }
+        let n = grid.n;
+        for r in 0..grid.rows() {
+            if first.written[r] && second.written[r] {
+                let row = r * n..(r + 1) * n;
+                join_cells(
+                    &mut self.parent,
+                    &first.cells[row.clone()],
+                    &second.cells[row],
+                );
             }
         }
     }
 
-    /// The clusters of the snapshot the grid was built from, as in the module documentation.
-    pub fn clusters(&self, snapshot: &Snapshot, phi_c: f64) -> ClusterStats {
-        let n = self.cells_per_side;
-        // The union-find forest over dense cells; GAS marks the others. Runs of dense cells
-        // along the first axis are joined directly, each under its first cell.
-        let mut parent = vec![GAS; self.len()];
-        for (row_start, row) in (0..).step_by(n).zip(self.phi.chunks_exact(n)) {
-            let mut run_root = GAS;
-            for (cell, &phi) in (row_start..).zip(row) {
-                if phi as f64 > phi_c {
-                    if run_root == GAS {
-                        run_root = cell as u32;
-                    }
-                    parent[cell] = run_root;
-                } else {
-                    run_root = GAS;
-                }
-            }
-            let last = row_start + n - 1;
-            if n > 1 && parent[row_start] != GAS && parent[last] != GAS {
-                union(&mut parent, row_start, last);
-            }
-        }
-        for axis in 1..self.dim {
-            self.for_each_step_along(axis, |here, next| {
-                if parent[here] != GAS && parent[next] != GAS {
-                    union(&mut parent, here, next);
-                }
-            });
-        }
-        let mut cluster_mass = vec![0.0f64; self.len()];
-        for (&cell, &m) in self.particle_cells.iter().zip(&snapshot.masses) {
-            if parent[cell as usize] != GAS {
-                let root = find(&mut parent, cell as usize);
-                cluster_mass[root] += m as f64;
+    /// The clusters' statistics once every plane is labelled, masses summed in the snapshot's
+    /// order and clusters taken in the order of their roots.
+    fn stats(&mut self, masses: &[f32]) -> ClusterStats {
+        let mut cluster_mass = vec![0.0f64; self.parent.len()];
+        for (&label, &m) in self.particle.iter().zip(masses) {
+            if label != GAS {
+                let root = find(&mut self.parent, label);
+                cluster_mass[root as usize] += m as f64;
             }
         }
         let masses: Vec<f64> = cluster_mass.into_iter().filter(|&m| m > 0.0).collect();
@@ -206,41 +335,246 @@ impl DensityGrid {
     }
 }
 
-/// Local packing fraction at every particle (the value of the cell holding its centre).
-pub fn local_packing_fraction(snapshot: &Snapshot, target_cell: f64) -> Vec<f32> {
-    DensityGrid::new(snapshot, target_cell).phi_at_particles()
+/// Joins the labels of cells facing each other in two lines, where both are dense.
+fn join_cells(parent: &mut [u32], a: &[u32], b: &[u32]) {
+    let mut last = (GAS, GAS);
+    for (&x, &y) in a.iter().zip(b) {
+        if x != GAS && y != GAS && (x, y) != last {
+            union(parent, x, y);
+            last = (x, y);
+        }
+    }
 }
 
-#[derive(Clone, Copy, Debug, PartialEq)]
-pub struct ClusterStats {
-    pub count: usize,
-    pub mean_mass: f64,
-    pub mass_in_clusters: f64,
-    pub largest_mass: f64,
-}
-
-/// Finds the clusters of `snapshot` by the recipe in the module documentation.
-pub fn find_clusters(snapshot: &Snapshot, phi_c: f64, target_cell: f64) -> ClusterStats {
-    DensityGrid::new(snapshot, target_cell).clusters(snapshot, phi_c)
-}
-
-/// The parent of a cell that is not dense.
-const GAS: u32 = u32::MAX;
-
-fn find(parent: &mut [u32], mut x: usize) -> usize {
-    while parent[x] as usize != x {
-        let grandparent = parent[parent[x] as usize];
-        parent[x] = grandparent;
-        x = grandparent as usize;
+fn find(parent: &mut [u32], mut x: u32) -> u32 {
+    while parent[x as usize] != x {
+        let grandparent = parent[parent[x as usize] as usize];
+        parent[x as usize] = grandparent;
+        x = grandparent;
     }
     x
 }
 
-fn union(parent: &mut [u32], a: usize, b: usize) {
+fn union(parent: &mut [u32], a: u32, b: u32) {
     let (ra, rb) = (find(parent, a), find(parent, b));
     if ra != rb {
-        parent[ra.max(rb)] = ra.min(rb) as u32;
+        parent[ra.max(rb) as usize] = ra.min(rb);
     }
+}
+
+/// The buffers of the cluster search, kept from one search to the next so that a run's
+/// samples allocate nothing after the first.
+#[derive(Default)]
+pub struct ClusterSearch {
+    /// Each particle's plane and its cell there, in the snapshot's order.
+    located: Vec<(u32, u32)>,
+    /// Where each plane's particles start in `order` (one more entry than planes).
+    plane_start: Vec<u32>,
+    /// Particle indices sorted by plane, in the snapshot's order within a plane.
+    order: Vec<u32>,
+    /// The cell within its plane of each particle of `order`.
+    order_cell: Vec<u32>,
+    /// Planes filtered along their own axes: the first, the last, and three for the window.
+    first: Vec<f32>,
+    last: Vec<f32>,
+    window: [Vec<f32>; 3],
+    scratch: Vec<f32>,
+    zeros: Vec<f32>,
+    phi: Vec<f32>,
+    labels: Vec<Labels>,
+}
+
+impl ClusterSearch {
+    /// The clusters of `snapshot` on the grid of `target_cell` for each threshold φ_c.
+    pub fn clusters(
+        &mut self,
+        snapshot: &Snapshot,
+        target_cell: f64,
+        thresholds: &[f64],
+    ) -> Vec<ClusterStats> {
+        self.sweep(snapshot, target_cell, thresholds, None)
+    }
+
+    /// One sweep over the planes of the grid of `target_cell`: the clusters for each threshold
+    /// and, if asked for, the local packing fraction at every particle.
+    fn sweep(
+        &mut self,
+        snapshot: &Snapshot,
+        target_cell: f64,
+        thresholds: &[f64],
+        mut phi_at_particles: Option<&mut Vec<f32>>,
+    ) -> Vec<ClusterStats> {
+        let grid = Grid::new(snapshot.dim, snapshot.box_len, target_cell);
+        self.sort_into_planes(snapshot, &grid);
+        for buffer in [
+            &mut self.first,
+            &mut self.last,
+            &mut self.scratch,
+            &mut self.phi,
+        ]
+        .into_iter()
+        .chain(&mut self.window)
+        {
+            buffer.clear();
+            buffer.resize(grid.plane_len, 0.0);
+        }
+        self.zeros.clear();
+        self.zeros.resize(grid.plane_len, 0.0);
+        if self.labels.len() < thresholds.len() {
+            self.labels.resize_with(thresholds.len(), Labels::default);
+        }
+        for (labels, &threshold) in self.labels.iter_mut().zip(thresholds) {
+            labels.reset(threshold, &grid, snapshot.len());
+        }
+        if let Some(phi) = phi_at_particles.as_deref_mut() {
+            phi.clear();
+            phi.resize(snapshot.len(), 0.0);
+        }
+        let planes = grid.planes;
+        let first = self.filter_plane(snapshot, &grid, 0, Buffer::First);
+        let last = planes > 1 && self.filter_plane(snapshot, &grid, planes - 1, Buffer::Last);
+        let mut filled = [false; 3];
+        for z in 0..planes {
+            let held = |z: usize, filled: &[bool; 3]| match z {
+                0 => first,
+                z if z == planes - 1 => last,
+                z => filled[z % 3],
+            };
+            if planes > 2 && z + 1 < planes - 1 {
+                filled[(z + 1) % 3] =
+                    self.filter_plane(snapshot, &grid, z + 1, Buffer::Window((z + 1) % 3));
+            }
+            let window = [(z + planes - 1) % planes, z, (z + 1) % planes];
+            let nonempty = window.map(|w| held(w, &filled));
+            let phi = if grid.dim == 1 {
+                // The line has been filtered whole along its only axis.
+                first.then_some(&self.first[..])
+            } else if nonempty.iter().any(|&b| b) {
+                let [prev, here, next] = window.map(|w| {
+                    if held(w, &filled) {
+                        filtered_plane(&self.first, &self.last, &self.window, w, planes)
+                    } else {
+                        &self.zeros[..]
+                    }
+                });
+                let out = &mut self.phi;
+                match grid.n {
+                    1 => out.iter_mut().zip(here).for_each(|(o, v)| *o = 3.0 * v),
+                    2 => combine_blocks(prev, here, next, out, |_, here, next| 1.5 * (here + next)),
+                    _ => combine_blocks(prev, here, next, out, |p, h, x| p + h + x),
+                }
+                Some(&self.phi[..])
+            } else {
+                None
+            };
+            for labels in &mut self.labels[..thresholds.len()] {
+                labels.label_plane(&grid, z, phi);
+            }
+            if let Some(phi) = phi {
+                let range = self.plane_start[z] as usize..self.plane_start[z + 1] as usize;
+                for (&i, &cell) in self.order[range.clone()]
+                    .iter()
+                    .zip(&self.order_cell[range])
+                {
+                    for labels in &mut self.labels[..thresholds.len()] {
+                        labels.particle[i as usize] =
+                            labels.planes[Labels::slot(z)].cells[cell as usize];
+                    }
+                    if let Some(out) = phi_at_particles.as_deref_mut() {
+                        out[i as usize] = phi[cell as usize];
+                    }
+                }
+            }
+        }
+        self.labels[..thresholds.len()]
+            .iter_mut()
+            .map(|labels| {
+                if planes > 1 {
+                    labels.join_planes(&grid, Labels::slot(planes - 1), 0);
+                }
+                labels.stats(&snapshot.masses)
+            })
+            .collect()
+    }
+
+    /// Sorts the particles by plane (a stable counting sort).
+    fn sort_into_planes(&mut self, snapshot: &Snapshot, grid: &Grid) {
+        self.located.clear();
+        self.plane_start.clear();
+        self.plane_start.resize(grid.planes + 1, 0);
+        for &p in &snapshot.positions {
+            let (plane, cell) = grid.locate(p);
+            self.located.push((plane as u32, cell));
+            self.plane_start[plane + 1] += 1;
+        }
+        for z in 0..grid.planes {
+            self.plane_start[z + 1] += self.plane_start[z];
+        }
+        self.order.clear();
+        self.order.resize(snapshot.len(), 0);
+        self.order_cell.clear();
+        self.order_cell.resize(snapshot.len(), 0);
+        let mut cursor = self.plane_start.clone();
+        for (i, &(plane, cell)) in self.located.iter().enumerate() {
+            let k = &mut cursor[plane as usize];
+            self.order[*k as usize] = i as u32;
+            self.order_cell[*k as usize] = cell;
+            *k += 1;
+        }
+    }
+
+    /// Bins plane `z`'s particles into `buffer` and filters it along the plane's own axes;
+    /// false (and the buffer untouched) if the plane holds no particle, so that it is all zero.
+    fn filter_plane(&mut self, snapshot: &Snapshot, grid: &Grid, z: usize, buffer: Buffer) -> bool {
+        let range = self.plane_start[z] as usize..self.plane_start[z + 1] as usize;
+        if range.is_empty() {
+            return false;
+        }
+        let dim = grid.dim as i32;
+        // Volumes in units of the block's, so that the filtered field is φ itself; f32 as φ
+        // is kept, which halves the memory the passes stream through.
+        let unit = (unit_diameter_volume(grid.dim) / (3.0 * grid.side).powi(dim)) as f32;
+        let out = match buffer {
+            Buffer::First => &mut self.first,
+            Buffer::Last => &mut self.last,
+            Buffer::Window(k) => &mut self.window[k],
+        };
+        out.fill(0.0);
+        for (&i, &cell) in self.order[range.clone()]
+            .iter()
+            .zip(&self.order_cell[range])
+        {
+            out[cell as usize] += unit * snapshot.diameters[i as usize].powi(dim);
+        }
+        for axis in 0..grid.plane_axes {
+            box_filter_along(grid.n, axis, out, &mut self.scratch);
+            std::mem::swap(out, &mut self.scratch);
+        }
+        true
+    }
+}
+
+/// The filtered plane `z` of `planes`, held in the buffer its place in the sweep gives it.
+fn filtered_plane<'a>(
+    first: &'a [f32],
+    last: &'a [f32],
+    window: &'a [Vec<f32>; 3],
+    z: usize,
+    planes: usize,
+) -> &'a [f32] {
+    match z {
+        0 => first,
+        z if z == planes - 1 => last,
+        z => &window[z % 3],
+    }
+}
+
+/// Where a filtered plane is kept.
+#[derive(Clone, Copy)]
+enum Buffer {
+    First,
+    Last,
+    Window(usize),
 }
 
 #[cfg(test)]

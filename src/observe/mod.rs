@@ -1,12 +1,14 @@
 //! Observables computed from the state: the sampled time-series rows and clusters.
 
 pub mod clusters;
+mod observer;
 pub mod sensitivity;
+
+pub use observer::{Observation, Observer, SearchFailed};
 
 use serde::{Deserialize, Serialize};
 
-use crate::sim::{AnySimulation, Model};
-use crate::snapshot::Snapshot;
+use crate::sim::{AnySimulation, Measurements, Model};
 
 /// How the mean mass of a granular gas is measured (see [`clusters`]).
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
@@ -45,30 +47,27 @@ pub const TIMESERIES_HEADER: &str =
     "t,collisions,n_particles,kinetic_energy,energy_ratio,temperature,v_rms,mean_mass,virial";
 
 /// Measures a row. `initial_energy` normalises the energy ratio; the mean mass is total mass over
-/// particle count for aggregation, and the mean cluster mass for the granular gas.
+/// particle count for aggregation, and the mean cluster mass for the granular gas. For a run's
+/// schedule of samples, [`Observer`] does the same off the simulation's thread.
 pub fn measure(
     sim: &AnySimulation,
     model: Model,
     clusters: &ClusterDefinition,
     initial_energy: f64,
 ) -> Row {
-    let snapshot = (model == Model::Ggm).then(|| sim.snapshot());
-    measure_on(sim, snapshot.as_ref(), clusters, initial_energy)
+    let m = sim.measure();
+    let mean_mass = match model {
+        Model::Bam => m.total_mass / m.n_particles as f64,
+        Model::Ggm => {
+            let snapshot = sim.snapshot();
+            clusters::find_clusters(&snapshot, clusters.phi_c, clusters.cell).mean_mass
+        }
+    };
+    row(&m, initial_energy, mean_mass)
 }
 
-/// [`measure`] with the granular gas's snapshot taken by the caller (`None` for aggregation),
-/// so that one snapshot serves the row and the cluster variants of `clusters.csv`.
-pub fn measure_on(
-    sim: &AnySimulation,
-    snapshot: Option<&Snapshot>,
-    clusters: &ClusterDefinition,
-    initial_energy: f64,
-) -> Row {
-    let m = sim.measure();
-    let mean_mass = match snapshot {
-        None => m.total_mass / m.n_particles as f64,
-        Some(s) => clusters::find_clusters(s, clusters.phi_c, clusters.cell).mean_mass,
-    };
+/// The row of measurements `m` with the mean mass found for them.
+fn row(m: &Measurements, initial_energy: f64, mean_mass: f64) -> Row {
     Row {
         t: m.time,
         collisions: m.collisions,

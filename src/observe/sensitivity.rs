@@ -7,7 +7,7 @@
 use serde::{Deserialize, Serialize};
 
 use super::ClusterDefinition;
-use super::clusters::{DensityGrid, find_clusters};
+use super::clusters::{ClusterSearch, ClusterStats};
 use crate::snapshot::Snapshot;
 
 /// File name of the variants' time series in a run directory.
@@ -40,32 +40,36 @@ pub struct ClusterRow {
 }
 
 impl ClusterRow {
-    /// Measures the variants of `base` on one snapshot; `mean_mass` is the run's own
-    /// definition as already measured for `timeseries.csv` on the same snapshot, taken over
-    /// rather than searched for twice.
-    pub fn measure(snapshot: &Snapshot, base: &ClusterDefinition, mean_mass: f64) -> Self {
-        // Variants on the same cell share one density grid.
-        let base_grid = DensityGrid::new(snapshot, base.cell);
-        let [phi_c_low, phi_c_high, cell_half, cell_double] =
-            [&VARIANTS[1], &VARIANTS[2], &VARIANTS[3], &VARIANTS[4]].map(
-                |&(_, phi_factor, cell_factor)| {
-                    let phi_c = base.phi_c * phi_factor;
-                    let stats = if cell_factor == 1.0 {
-                        base_grid.clusters(snapshot, phi_c)
-                    } else {
-                        find_clusters(snapshot, phi_c, base.cell * cell_factor)
-                    };
-                    stats.mean_mass
-                },
-            );
-        Self {
+    /// Measures the run's own definition `base` (the statistics behind `timeseries.csv`'s
+    /// mean mass) and its variants on one snapshot. The definitions on `base`'s cell share
+    /// one sweep of its grid; the other two cells take one sweep each.
+    pub fn measure(
+        search: &mut ClusterSearch,
+        snapshot: &Snapshot,
+        base: &ClusterDefinition,
+    ) -> (ClusterStats, Self) {
+        let [own, phi_c_low, phi_c_high] = [VARIANTS[0], VARIANTS[1], VARIANTS[2]]
+            .map(|(_, phi_factor, _)| base.phi_c * phi_factor);
+        let on_base = search.clusters(snapshot, base.cell, &[own, phi_c_low, phi_c_high]);
+        let other_cell = |search: &mut ClusterSearch,
+                          (_, phi_factor, cell_factor): (&str, f64, f64)| {
+            search.clusters(
+                snapshot,
+                base.cell * cell_factor,
+                &[base.phi_c * phi_factor],
+            )[0]
+        };
+        let cell_half = other_cell(search, VARIANTS[3]);
+        let cell_double = other_cell(search, VARIANTS[4]);
+        let row = Self {
             t: snapshot.time,
-            mean_mass,
-            phi_c_low,
-            phi_c_high,
-            cell_half,
-            cell_double,
-        }
+            mean_mass: on_base[0].mean_mass,
+            phi_c_low: on_base[1].mean_mass,
+            phi_c_high: on_base[2].mean_mass,
+            cell_half: cell_half.mean_mass,
+            cell_double: cell_double.mean_mass,
+        };
+        (on_base[0], row)
     }
 }
 
@@ -75,6 +79,7 @@ pub type ClustersWriter = crate::io::CsvLog<ClusterRow>;
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::observe::clusters::find_clusters;
 
     #[test]
     fn variants_scale_the_runs_own_definition() {
@@ -92,9 +97,18 @@ mod tests {
             s.velocities.push([0.0; 3]);
         }
         let base = ClusterDefinition::paper(1);
-        let own = find_clusters(&s, base.phi_c, base.cell).mean_mass;
-        let row = ClusterRow::measure(&s, &base, own);
-        assert_eq!(row.mean_mass, own);
+        let own = find_clusters(&s, base.phi_c, base.cell);
+        let (stats, row) = ClusterRow::measure(&mut ClusterSearch::default(), &s, &base);
+        assert_eq!(stats, own);
+        assert_eq!(row.mean_mass, own.mean_mass);
+        assert_eq!(
+            row.phi_c_low,
+            find_clusters(&s, 0.8 * base.phi_c, base.cell).mean_mass
+        );
+        assert_eq!(
+            row.cell_half,
+            find_clusters(&s, base.phi_c, 0.5 * base.cell).mean_mass
+        );
         assert_eq!(
             row.phi_c_high,
             find_clusters(&s, 1.2 * base.phi_c, base.cell).mean_mass

@@ -484,19 +484,40 @@ impl<const D: usize> Simulation<D> {
     }
 
     pub fn snapshot(&self) -> Snapshot {
+        let mut snapshot = Snapshot::default();
+        self.snapshot_into(&mut snapshot, true);
+        snapshot
+    }
+
+    /// [`Self::snapshot`] into the buffers of `out`, which keep their room from one call to
+    /// the next; without `velocities` (the cluster search needs none) those are left empty.
+    pub fn snapshot_into(&self, out: &mut Snapshot, velocities: bool) {
         let pad = |v: Vector<D>| -> [f32; 3] {
             std::array::from_fn(|k| if k < D { v[k] as f32 } else { 0.0 })
         };
-        let live: Vec<usize> = self.live().collect();
-        Snapshot {
-            time: self.time,
-            dim: D,
-            box_len: self.box_len,
-            positions: live.iter().map(|&i| pad(self.position_now(i))).collect(),
-            velocities: live.iter().map(|&i| pad(self.bodies[i].vel)).collect(),
-            diameters: live.iter().map(|&i| self.diameter.of(i) as f32).collect(),
-            masses: live.iter().map(|&i| self.mass.of(i) as f32).collect(),
+        out.time = self.time;
+        out.dim = D;
+        out.box_len = self.box_len;
+        // Exactly the room needed: a run's observer keeps two copies, counted in its memory.
+        let n = self.n_alive();
+        for values in [&mut out.diameters, &mut out.masses] {
+            values.clear();
+            values.reserve_exact(n);
         }
+        out.positions.clear();
+        out.positions.reserve_exact(n);
+        out.positions
+            .extend(self.live().map(|i| pad(self.position_now(i))));
+        out.velocities.clear();
+        if velocities {
+            out.velocities.reserve_exact(n);
+            out.velocities
+                .extend(self.live().map(|i| pad(self.bodies[i].vel)));
+        }
+        out.diameters
+            .extend(self.live().map(|i| self.diameter.of(i) as f32));
+        out.masses
+            .extend(self.live().map(|i| self.mass.of(i) as f32));
     }
 
     /// The largest relative overlap 1 − r/σ_ij among all pairs (0 if none): a check for tests and

@@ -124,6 +124,11 @@ impl AnySimulation {
         each_dim!(self, s => s.snapshot())
     }
 
+    /// See [`Simulation::snapshot_into`].
+    pub fn snapshot_into(&self, out: &mut Snapshot, velocities: bool) {
+        each_dim!(self, s => s.snapshot_into(out, velocities))
+    }
+
     pub fn max_overlap(&self) -> f64 {
         each_dim!(self, s => s.max_overlap())
     }
