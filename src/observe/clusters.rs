@@ -189,10 +189,10 @@ fn largest_f32_at_most(x: f64) -> f32 {
 /// The dense cells of one plane, labelled by runs along the first axis.
 #[derive(Default)]
 struct LabelPlane {
-    /// Each cell's run label, or [`GAS`].
+    /// A bit per cell, set where the cell is dense: `words` words per row.
+    dense: Vec<u64>,
+    /// The run label of each dense cell; the other cells hold whatever they last held.
     cells: Vec<u32>,
-    /// Rows that may hold labels; the others are all [`GAS`].
-    written: Vec<bool>,
     /// Whether the plane last labelled here has a dense cell.
     any: bool,
 }
@@ -202,6 +202,8 @@ struct LabelPlane {
 struct Labels {
     /// A cell is dense when its φ exceeds this (the threshold, rounded down to an f32).
     below: f32,
+    /// Words of [`LabelPlane::dense`] per row.
+    words: usize,
     /// The union–find forest over run labels; a root is the smallest label of its cluster,
     /// which is the label of the cluster's first cell.
     parent: Vec<u32>,
@@ -214,12 +216,13 @@ struct Labels {
 impl Labels {
     fn reset(&mut self, threshold: f64, grid: &Grid, particles: usize) {
         self.below = largest_f32_at_most(threshold);
+        self.words = grid.n.div_ceil(64);
         self.parent.clear();
         for plane in &mut self.planes {
             plane.cells.clear();
             plane.cells.resize(grid.plane_len, GAS);
-            plane.written.clear();
-            plane.written.resize(grid.rows(), false);
+            plane.dense.clear();
+            plane.dense.resize(grid.rows() * self.words, 0);
             plane.any = false;
         }
         self.particle.clear();
@@ -234,7 +237,7 @@ impl Labels {
     /// Labels the dense cells of plane `z` (φ in `phi`, or none dense if `None`) and joins them
     /// within the plane and to plane `z − 1`.
     fn label_plane(&mut self, grid: &Grid, z: usize, phi: Option<&[f32]>) {
-        let n = grid.n;
+        let (n, words) = (grid.n, self.words);
         let slot = Self::slot(z);
         let Some(phi) = phi else {
             self.planes[slot].any = false;
@@ -243,35 +246,34 @@ impl Labels {
         let below = self.below;
         let plane = &mut self.planes[slot];
         plane.any = false;
-        for (r, (row, cells)) in phi
+        for ((row, cells), dense) in phi
             .chunks_exact(n)
             .zip(plane.cells.chunks_exact_mut(n))
-            .enumerate()
+            .zip(plane.dense.chunks_exact_mut(words))
         {
-            if !row.iter().fold(false, |any, &v| any | (v > below)) {
-                if plane.written[r] {
-                    cells.fill(GAS);
-                    plane.written[r] = false;
-                }
+            let mut found = 0;
+            for (word, chunk) in dense.iter_mut().zip(row.chunks(64)) {
+                *word = dense_bits(chunk, below);
+                found |= *word;
+            }
+            if found == 0 {
                 continue;
             }
-            plane.written[r] = true;
             plane.any = true;
-            let mut run = GAS;
-            for (cell, &v) in cells.iter_mut().zip(row) {
-                if v > below {
-                    if run == GAS {
-                        run = self.parent.len() as u32;
-                        self.parent.push(run);
-                    }
-                    *cell = run;
-                } else {
-                    run = GAS;
-                    *cell = GAS;
+            // Runs of consecutive dense cells share a label.
+            let (mut run, mut after_run) = (GAS, usize::MAX);
+            let parent = &mut self.parent;
+            for_each_bit(dense, |x| {
+                if x != after_run {
+                    run = parent.len() as u32;
+                    parent.push(run);
                 }
-            }
-            if n > 1 && cells[0] != GAS && cells[n - 1] != GAS {
-                union(&mut self.parent, cells[0], cells[n - 1]);
+                cells[x] = run;
+                after_run = x + 1;
+            });
+            let last = n - 1;
+            if n > 1 && dense[0] & 1 != 0 && dense[last / 64] >> (last % 64) & 1 != 0 {
+                union(parent, cells[0], cells[last]);
             }
         }
         if !plane.any {
@@ -280,9 +282,16 @@ impl Labels {
         let rows = grid.rows();
         for r in 0..rows {
             let next = (r + 1) % rows;
-            if next != r && plane.written[r] && plane.written[next] {
-                let (a, b) = (&plane.cells[r * n..][..n], &plane.cells[next * n..][..n]);
-                join_cells(&mut self.parent, a, b);
+            if next != r {
+                let (a, b) = (r * n, next * n);
+                join_rows(
+                    &mut self.parent,
+                    [
+                        &plane.dense[r * words..][..words],
+                        &plane.dense[next * words..][..words],
+                    ],
+                    [&plane.cells[a..a + n], &plane.cells[b..b + n]],
+                );
             }
         }
         if z > 0 {
@@ -296,16 +305,23 @@ impl Labels {
         if !(first.any && second.any) {
             return;
         }
-        let n = grid.n;
+        let (n, words) = (grid.n, self.words);
         for r in 0..grid.rows() {
-            if first.written[r] && second.written[r] {
-                let row = r * n..(r + 1) * n;
-                join_cells(
-                    &mut self.parent,
-                    &first.cells[row.clone()],
-                    &second.cells[row],
-                );
-            }
+            let (cells, dense) = (r * n..(r + 1) * n, r * words..(r + 1) * words);
+            join_rows(
+                &mut self.parent,
+                [&first.dense[dense.clone()], &second.dense[dense]],
+                [&first.cells[cells.clone()], &second.cells[cells]],
+            );
+        }
+    }
+
+    /// The label of cell `cell` of plane `z`, just labelled, whose φ is `phi`.
+    fn label_of(&self, z: usize, cell: usize, phi: f32) -> u32 {
+        if phi > self.below {
+            self.planes[Self::slot(z)].cells[cell]
+        } else {
+            GAS
         }
     }
 
@@ -335,13 +351,57 @@ impl Labels {
     }
 }
 
-/// Joins the labels of cells facing each other in two lines, where both are dense.
-fn join_cells(parent: &mut [u32], a: &[u32], b: &[u32]) {
+/// Bit k set where `values[k] > below`, for up to 64 values.
+fn dense_bits(values: &[f32], below: f32) -> u64 {
+    let scalar = |bits: u64, start: usize, values: &[f32]| {
+        (start..)
+            .zip(values)
+            .fold(bits, |bits, (k, &v)| bits | ((v > below) as u64) << k)
+    };
+    #[cfg(target_arch = "x86_64")]
+    {
+        use std::arch::x86_64::{_mm_cmpgt_ps, _mm_loadu_ps, _mm_movemask_ps, _mm_set1_ps};
+        let fours = values.chunks_exact(4);
+        let rest = fours.remainder();
+        let bits = fours.enumerate().fold(0, |bits, (k, four)| {
+            // SAFETY: `four` holds the four f32 that the unaligned load reads; SSE is part of
+            // every x86_64 processor.
+            let mask = unsafe {
+                let v = _mm_loadu_ps(four.as_ptr());
+                _mm_movemask_ps(_mm_cmpgt_ps(v, _mm_set1_ps(below)))
+            };
+            bits | (mask as u64) << (4 * k)
+        });
+        scalar(bits, values.len() - rest.len(), rest)
+    }
+    #[cfg(not(target_arch = "x86_64"))]
+    scalar(0, 0, values)
+}
+
+/// Calls `visit(x)` for every set bit `x` of `words`, in increasing order.
+fn for_each_bit(words: &[u64], mut visit: impl FnMut(usize)) {
+    for (w, &word) in words.iter().enumerate() {
+        let mut bits = word;
+        while bits != 0 {
+            visit(w * 64 + bits.trailing_zeros() as usize);
+            bits &= bits - 1;
+        }
+    }
+}
+
+/// Joins the labels of cells facing each other in two rows, where both are dense.
+fn join_rows(parent: &mut [u32], [dense_a, dense_b]: [&[u64]; 2], [a, b]: [&[u32]; 2]) {
     let mut last = (GAS, GAS);
-    for (&x, &y) in a.iter().zip(b) {
-        if x != GAS && y != GAS && (x, y) != last {
-            union(parent, x, y);
-            last = (x, y);
+    for (w, (&x, &y)) in dense_a.iter().zip(dense_b).enumerate() {
+        let mut both = x & y;
+        while both != 0 {
+            let cell = w * 64 + both.trailing_zeros() as usize;
+            both &= both - 1;
+            let pair = (a[cell], b[cell]);
+            if pair != last {
+                union(parent, pair.0, pair.1);
+                last = pair;
+            }
         }
     }
 }
@@ -476,9 +536,9 @@ impl ClusterSearch {
                     .iter()
                     .zip(&self.order_cell[range])
                 {
+                    let here = phi[cell as usize];
                     for labels in &mut self.labels[..thresholds.len()] {
-                        labels.particle[i as usize] =
-                            labels.planes[Labels::slot(z)].cells[cell as usize];
+                        labels.particle[i as usize] = labels.label_of(z, cell as usize, here);
                     }
                     if let Some(out) = phi_at_particles.as_deref_mut() {
                         out[i as usize] = phi[cell as usize];
