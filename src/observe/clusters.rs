@@ -445,6 +445,39 @@ pub struct ClusterSearch {
 }
 
 impl ClusterSearch {
+    /// Bytes the buffers hold.
+    pub fn bytes(&self) -> usize {
+        let planes = [
+            &self.first,
+            &self.last,
+            &self.scratch,
+            &self.zeros,
+            &self.phi,
+        ]
+        .into_iter()
+        .chain(&self.window)
+        .map(|p| p.capacity() * 4)
+        .sum::<usize>();
+        let labels = self
+            .labels
+            .iter()
+            .map(|l| {
+                (l.parent.capacity() + l.particle.capacity()) * 4
+                    + l.planes
+                        .iter()
+                        .map(|p| p.cells.capacity() * 4 + p.dense.capacity() * 8)
+                        .sum::<usize>()
+            })
+            .sum::<usize>();
+        planes
+            + labels
+            + (self.located.capacity() * 8
+                + (self.plane_start.capacity()
+                    + self.order.capacity()
+                    + self.order_cell.capacity())
+                    * 4)
+    }
+
     /// The clusters of `snapshot` on the grid of `target_cell` for each threshold φ_c.
     pub fn clusters(
         &mut self,

@@ -4,17 +4,19 @@
 //! once; the granular gas's mean cluster mass and the variants of `clusters.csv` need the
 //! cluster search, which costs more than the events between two late samples. So the engine
 //! copies the particles (positions, diameters and masses: 20 bytes each) into one of
-//! [`BUFFERS`] recycled buffers and goes on, while a thread of the observer's own searches
-//! them. The results come back in the order the samples were taken, and are the same digits as
-//! a search on the simulation's thread: the search is the same function on the same copy.
+//! [`BUFFERS`] recycled copies and goes on, while a thread of the observer's own searches
+//! them. If that thread is still busy with the sample before, the simulation's thread searches
+//! the new copy itself: the log-spaced early samples come faster than one search, and both
+//! cores then search. Results are filed by sample number and come out in the order the samples
+//! were taken, the same digits wherever they were searched: the same function on the same copy.
 //!
-//! With fewer buffers free than samples due, the simulation waits for the search: memory stays
-//! at [`BUFFERS`] copies however far the engine runs ahead. Where every core already runs a
-//! simulation (an ensemble of as many runs as cores), a thread per run would only take turns
-//! with the engines, and the observer searches inline instead.
+//! Memory stays at [`BUFFERS`] copies and two sets of search buffers however far the engine
+//! runs ahead. Where every core already runs a simulation (an ensemble of as many runs as
+//! cores), a thread per run would only take turns with the engines, and the observer searches
+//! inline instead.
 
 use std::collections::VecDeque;
-use std::sync::mpsc::{Receiver, SyncSender, sync_channel};
+use std::sync::mpsc::{Receiver, SyncSender, TrySendError, sync_channel};
 use std::thread::JoinHandle;
 
 use super::clusters::{ClusterSearch, ClusterStats};
@@ -23,7 +25,8 @@ use super::{ClusterDefinition, Row, row};
 use crate::sim::{AnySimulation, Model};
 use crate::snapshot::Snapshot;
 
-/// Copies of the particles in use at once: one being searched, one being filled.
+/// Copies of the particles in use at once: one being searched on the observer's thread, one
+/// being filled (and searched on the simulation's thread while the other is busy).
 pub const BUFFERS: usize = 2;
 
 /// A finished sample: its row of `timeseries.csv` and, for the granular gas, of `clusters.csv`.
@@ -33,38 +36,48 @@ pub struct Observation {
     pub clusters: Option<ClusterRow>,
 }
 
-/// What a search returns: its results and the buffer, for the next sample.
-type Searched = (ClusterStats, ClusterRow, Snapshot);
+/// What a search finds for a sample.
+type Found = (ClusterStats, ClusterRow);
+
+/// What the observer's thread returns: the sample's number, its results, the bytes of the
+/// thread's search buffers, and the copy, for the next sample.
+type Searched = (u64, Found, usize, Snapshot);
 
 /// Where the cluster search runs.
 enum Search {
     /// On the simulation's thread, at the sample.
-    Inline {
-        search: Box<ClusterSearch>,
-        copy: Snapshot,
-        done: VecDeque<(ClusterStats, ClusterRow)>,
-    },
-    /// On a thread of its own.
+    Inline { copy: Snapshot },
+    /// On a thread of its own; on the simulation's thread too while that one is busy, so
+    /// that a burst of early samples keeps both cores searching.
     Aside {
-        jobs: Option<SyncSender<Snapshot>>,
+        jobs: Option<SyncSender<(u64, Snapshot)>>,
         results: Receiver<Searched>,
         thread: Option<JoinHandle<()>>,
-        /// Buffers back from the search, and how many exist.
+        /// Copies back from the search, and how many exist.
         free: Vec<Snapshot>,
         buffers: usize,
-        /// Bytes the buffers took at their largest.
+        /// Bytes of the copies and of the thread's search buffers at their largest.
         bytes: usize,
     },
+}
+
+/// A sample taken, waiting for its search.
+struct Waiting {
+    row: Row,
+    found: Option<Found>,
 }
 
 /// The samples of one run, in the order they are taken.
 pub struct Observer {
     model: Model,
     definition: ClusterDefinition,
-    /// Rows whose mean cluster mass is still being searched for (granular gas only).
-    waiting: VecDeque<Row>,
+    /// Samples taken and not yet finished, the first numbered `first_waiting`.
+    waiting: VecDeque<Waiting>,
+    first_waiting: u64,
     /// Finished samples not yet taken.
     finished: VecDeque<Observation>,
+    /// The search buffers of the simulation's thread.
+    own: Box<ClusterSearch>,
     search: Search,
 }
 
@@ -78,15 +91,18 @@ impl Observer {
     /// cluster search on a thread of its own.
     pub fn new(model: Model, definition: ClusterDefinition, aside: bool) -> std::io::Result<Self> {
         let search = if aside && model == Model::Ggm {
-            let (jobs, queue) = sync_channel::<Snapshot>(BUFFERS - 2);
+            let (jobs, queue) = sync_channel::<(u64, Snapshot)>(BUFFERS - 2);
             let (done, results) = sync_channel::<Searched>(BUFFERS);
             let thread = std::thread::Builder::new()
                 .name("clump clusters".into())
                 .spawn(move || {
                     let mut search = ClusterSearch::default();
-                    for snapshot in queue {
-                        let (stats, row) = ClusterRow::measure(&mut search, &snapshot, &definition);
-                        if done.send((stats, row, snapshot)).is_err() {
+                    for (number, snapshot) in queue {
+                        let found = ClusterRow::measure(&mut search, &snapshot, &definition);
+                        if done
+                            .send((number, found, search.bytes(), snapshot))
+                            .is_err()
+                        {
                             return;
                         }
                     }
@@ -101,22 +117,22 @@ impl Observer {
             }
         } else {
             Search::Inline {
-                search: Box::default(),
                 copy: Snapshot::default(),
-                done: VecDeque::new(),
             }
         };
         Ok(Self {
             model,
             definition,
             waiting: VecDeque::new(),
+            first_waiting: 0,
             finished: VecDeque::new(),
+            own: Box::default(),
             search,
         })
     }
 
     /// Takes a sample of `sim` at its present time; `initial_energy` normalises the energy
-    /// ratio. Returns once the particles are copied, or searched if the search runs inline.
+    /// ratio. Returns once the particles are copied, or searched if no other thread can.
     pub fn sample(&mut self, sim: &AnySimulation, initial_energy: f64) -> Result<(), SearchFailed> {
         let m = sim.measure();
         if self.model == Model::Bam {
@@ -126,11 +142,16 @@ impl Observer {
             });
             return Ok(());
         }
-        self.waiting.push_back(row(&m, initial_energy, f64::NAN));
+        let number = self.first_waiting + self.waiting.len() as u64;
+        self.waiting.push_back(Waiting {
+            row: row(&m, initial_energy, f64::NAN),
+            found: None,
+        });
         match &mut self.search {
-            Search::Inline { search, copy, done } => {
+            Search::Inline { copy } => {
                 sim.snapshot_into(copy, false);
-                done.push_back(ClusterRow::measure(search, copy, &self.definition));
+                let found = ClusterRow::measure(&mut self.own, copy, &self.definition);
+                self.waiting.back_mut().expect("just taken").found = Some(found);
             }
             Search::Aside {
                 jobs,
@@ -147,16 +168,23 @@ impl Observer {
                         Snapshot::default()
                     }
                     None => {
-                        let (stats, row, copy) = results.recv().map_err(|_| SearchFailed)?;
-                        complete(&mut self.waiting, &mut self.finished, stats, row);
-                        copy
+                        let searched = results.recv().map_err(|_| SearchFailed)?;
+                        take(&mut self.waiting, self.first_waiting, bytes, searched)
                     }
                 };
                 sim.snapshot_into(&mut copy, false);
                 *bytes = (*bytes).max(*buffers * snapshot_bytes(&copy));
-                let sent = jobs.as_ref().is_some_and(|jobs| jobs.send(copy).is_ok());
-                if !sent {
+                let Some(jobs) = jobs else {
                     return Err(SearchFailed);
+                };
+                match jobs.try_send((number, copy)) {
+                    Ok(()) => {}
+                    Err(TrySendError::Full((_, copy))) => {
+                        let found = ClusterRow::measure(&mut self.own, &copy, &self.definition);
+                        self.waiting.back_mut().expect("just taken").found = Some(found);
+                        free.push(copy);
+                    }
+                    Err(TrySendError::Disconnected(_)) => return Err(SearchFailed),
                 }
             }
         }
@@ -172,39 +200,53 @@ impl Observer {
 
     /// Every sample taken so far, waiting for the searches still under way.
     pub fn flush(&mut self) -> Result<Vec<Observation>, SearchFailed> {
-        if let Search::Aside { results, free, .. } = &mut self.search {
-            while !self.waiting.is_empty() {
-                let (stats, row, copy) = results.recv().map_err(|_| SearchFailed)?;
-                complete(&mut self.waiting, &mut self.finished, stats, row);
-                free.push(copy);
+        if let Search::Aside {
+            results,
+            free,
+            bytes,
+            ..
+        } = &mut self.search
+        {
+            while self.waiting.iter().any(|w| w.found.is_none()) {
+                let searched = results.recv().map_err(|_| SearchFailed)?;
+                free.push(take(&mut self.waiting, self.first_waiting, bytes, searched));
             }
         }
         self.collect();
         Ok(self.finished.drain(..).collect())
     }
 
-    /// Bytes the copies of the particles take at most.
+    /// Bytes the copies of the particles and the search buffers take at most.
     pub fn bytes(&self) -> usize {
-        match &self.search {
-            Search::Inline { copy, .. } => snapshot_bytes(copy),
-            Search::Aside { bytes, .. } => *bytes,
-        }
+        self.own.bytes()
+            + match &self.search {
+                Search::Inline { copy } => snapshot_bytes(copy),
+                Search::Aside { bytes, .. } => *bytes,
+            }
     }
 
-    /// Moves the searches that are done to the finished samples.
+    /// Moves the samples whose search is done, in order, to the finished ones.
     fn collect(&mut self) {
-        match &mut self.search {
-            Search::Inline { done, .. } => {
-                while let Some((stats, row)) = done.pop_front() {
-                    complete(&mut self.waiting, &mut self.finished, stats, row);
-                }
+        if let Search::Aside {
+            results,
+            free,
+            bytes,
+            ..
+        } = &mut self.search
+        {
+            while let Ok(searched) = results.try_recv() {
+                free.push(take(&mut self.waiting, self.first_waiting, bytes, searched));
             }
-            Search::Aside { results, free, .. } => {
-                while let Ok((stats, row, copy)) = results.try_recv() {
-                    complete(&mut self.waiting, &mut self.finished, stats, row);
-                    free.push(copy);
-                }
-            }
+        }
+        while self.waiting.front().is_some_and(|w| w.found.is_some()) {
+            let Waiting { mut row, found } = self.waiting.pop_front().expect("just seen");
+            let (stats, clusters) = found.expect("just seen");
+            row.mean_mass = stats.mean_mass;
+            self.finished.push_back(Observation {
+                row,
+                clusters: Some(clusters),
+            });
+            self.first_waiting += 1;
         }
     }
 }
@@ -221,21 +263,16 @@ impl Drop for Observer {
     }
 }
 
-/// Completes the oldest waiting row with its search's results.
-fn complete(
-    waiting: &mut VecDeque<Row>,
-    finished: &mut VecDeque<Observation>,
-    stats: ClusterStats,
-    clusters: ClusterRow,
-) {
-    let mut row = waiting
-        .pop_front()
-        .expect("every search answers a waiting sample");
-    row.mean_mass = stats.mean_mass;
-    finished.push_back(Observation {
-        row,
-        clusters: Some(clusters),
-    });
+/// Files the thread's results with their sample and returns the copy it searched.
+fn take(
+    waiting: &mut VecDeque<Waiting>,
+    first_waiting: u64,
+    bytes: &mut usize,
+    (number, found, search_bytes, copy): Searched,
+) -> Snapshot {
+    waiting[(number - first_waiting) as usize].found = Some(found);
+    *bytes = (*bytes).max(search_bytes + BUFFERS * snapshot_bytes(&copy));
+    copy
 }
 
 fn snapshot_bytes(s: &Snapshot) -> usize {
