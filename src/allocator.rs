@@ -2,24 +2,22 @@
 //! (and glibc told to give them back when freed, [`give_back_large_blocks`]).
 //!
 //! - They start on a cache line. glibc puts large blocks 16 bytes into one, so that every
-//!   64-byte body of the 3D engine straddled two lines and each neighbour read fetched both
-//!   (callgrind, 2 MB last-level cache, 3D N = 10⁵: last-level read misses −26%;
-//!   `clump bench --only 1M`, runs in the order without, with, with, without: 2.13, 2.66,
-//!   2.72, 2.18×10⁵ collisions/s).
+//!   64-byte body of the 3D engine would straddle two lines and each neighbour read fetch both
+//!   (aligned, the last-level read misses at 3D N = 10⁵ fall by about a quarter, and
+//!   `clump bench --only 1M` runs about a quarter faster).
 //! - Linux backs them with transparent huge pages. The engine's arrays are read at random, one
 //!   cache line per particle touched; with 4 kB pages nearly every such read at N = 10⁶ also
 //!   misses the TLB, and in a virtual machine a page walk is itself several memory reads. Where
 //!   the kernel gives huge pages only on request (`/sys/kernel/mm/transparent_hugepage/enabled`
-//!   = `madvise`, the common default) nothing else asks for them. Measured with
-//!   `clump bench --only 1M`, best of three interleaved runs: 2.65×10⁵ collisions/s against
-//!   2.48×10⁵ without.
+//!   = `madvise`, the common default) nothing else asks for them. `clump bench --only 1M`
+//!   runs about 7% faster with them.
 
 use std::alloc::{GlobalAlloc, Layout, System};
 
 /// Makes glibc give every freed large block back to the kernel. By default it keeps blocks up
 /// to the largest it has freed so far (up to 32 MB) in its heap, so that arrays freed by a
-/// re-sort or a set-up stayed resident beside the next ones: at N = 10⁶ the peak resident
-/// memory per particle was 209 bytes against 191 with this (`clump bench --only 1M`, session 7).
+/// re-sort or a set-up would stay resident beside the next ones: at N = 10⁶ (`clump bench
+/// --only 1M`) this lowers the peak resident memory from about 209 to 191 bytes per particle.
 /// Call it first thing in `main`, before anything large is allocated.
 pub fn give_back_large_blocks() {
     // Blocks from this size up are mapped from the kernel for themselves, and unmapped when

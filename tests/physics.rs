@@ -443,7 +443,7 @@ fn one_dimensional_aggregation_has_exponent_two_thirds() {
     );
 }
 
-/// Issue 7's long-run watchdog: 10⁸ elastic collisions keep the energy to 10⁻⁹ and no pair ever
+/// The long-run watchdog: 10⁸ elastic collisions keep the energy to 10⁻⁹ and no pair ever
 /// collides more than 10⁻⁹ σ off contact. About five minutes: `cargo test --release -- --ignored`.
 #[test]
 #[ignore]

@@ -408,8 +408,8 @@ impl<const D: usize> Grid<D> {
     /// The 3^(D−1) cells that become neighbours when a particle enters the cell `coord` by moving
     /// along `axis` (forward if `forward`): the far layer of its new neighbourhood, in the order
     /// of [`Self::neighbourhood`]. Inlined, and with loops of a length fixed by `D` alone, where
-    /// a product over a run-time choice of axes took some 500 instructions (callgrind) and a copy
-    /// of the whole set on return, at every crossing.
+    /// a product over a run-time choice of axes costs some 500 instructions and a copy of the
+    /// whole set on return, at every crossing.
     #[inline(always)]
     pub fn new_layer(&self, coord: &[u32; D], axis: usize, forward: bool) -> CellSet {
         let mut set = ([0; 27], 0);

@@ -54,8 +54,8 @@ struct Scan {
 impl Scan {
     /// Candidates timed at once at most, more in chunks of this many (a 3D neighbourhood holds
     /// 16 on average at φ = 0.3). With [`Self::ROOM`]'s three more the array is 252 bytes,
-    /// which a scan's start zeroes inline; at 268 it called `memset` (1.6% of the instructions
-    /// at 3D N = 4000).
+    /// which a scan's start zeroes inline; a larger array is zeroed by a call to `memset`, a
+    /// cost every scan would pay.
     const CHUNK: usize = 60;
     /// A chunk and three more: room for [`Simulation::time_chunk_avx`] to fill up its last group.
     const ROOM: usize = Self::CHUNK + 3;
@@ -78,11 +78,10 @@ struct Prediction {
 
 /// Below this many particles the engine asks for no cache lines ahead but a scan's candidates'
 /// bodies. At 3D N = 4000 (570 kB of arrays, about the second-level cache) everything is in
-/// cache and the other prefetches, dozens per event, are only work: 5.2% of the instructions,
-/// and 1.024 against 0.976 without them (6/6 rotated rounds). The bodies still arrive from the
-/// second level in time for the filter: without their prefetch too, 0.976 against 1.025 (0/6).
-/// At N = 32,000 (4.5 MB, in the last level) all of them pay: 1.025 against 0.975 with them.
-/// No size between was timed.
+/// cache and the other prefetches, dozens per event, are only work (about 5% of the
+/// instructions and slower overall), while the candidates' bodies still pay: they arrive from
+/// the second level in time for the filter. At N = 32,000 (4.5 MB, in the last level) all of
+/// them pay. The threshold lies between these two measured sizes.
 const PREFETCH_MIN_PARTICLES: usize = 8192;
 
 const NO_PREDICTION: Prediction = Prediction {
@@ -149,11 +148,10 @@ const STALL_EVENTS: u64 = 10_000_000;
 const DENSITY_CELL_OCCUPANCY: f64 = 1.0;
 
 /// Mean occupancy below which an elastic gas in 2D or 3D gets cells wider than a diameter (see
-/// `build_grid`): 3D φ < 0.157, 2D φ < 0.236. Against cells of side σ, N = 10⁵: 3D φ = 0.1
-/// (1.17σ, 3.54 events per collision against 3.87) 1.011 against 0.989 in 10 rotated rounds of
-/// `clump bench --only 3d-elastic-phi0.1` (fastest in 6); 3D φ = 0.05 (1.47σ, events −26%) +34%,
-/// −20%, +20% and 2D φ = 0.1 (1.54σ, events −29%) +7%, +21%, +11% in pairs of runs to t = 30
-/// and 40. Cells of occupancy 0.16 to 0.55 did about as well there, within this VM's noise.
+/// `build_grid`): 3D φ < 0.157, 2D φ < 0.236. Wider cells mean fewer crossings: at 3D φ = 0.1
+/// (cells of 1.17σ) 3.54 events per collision instead of 3.87 on cells of side σ, at 3D
+/// φ = 0.05 (1.47σ) and 2D φ = 0.1 (1.54σ) about a quarter fewer events, and faster runs. Any
+/// occupancy from about 0.16 to 0.55 does about as well; 0.3 lies in the middle.
 const ELASTIC_CELL_OCCUPANCY: f64 = 0.3;
 
 /// Two spheres closer than their contact distance by more than this fraction overlap (after a
@@ -189,11 +187,9 @@ pub struct Simulation<const D: usize> {
 impl<const D: usize> Simulation<D> {
     /// Events per particle between two re-sortings of the particles by cell. A re-sort is an
     /// O(N) rebuild of every array and the queue; it pays sooner where events cost more, and a
-    /// 3D event scans 27 cells where a 2D one scans 9. Against 10 (session 6; 10 had been best
-    /// against 1, 2, 5 and 20 on an engine of half today's speed): 5 in 3D at N = 10⁶ faster in
-    /// all eight rotated rounds of `clump bench --only 1M` and in three of three pairs of 3D-only
-    /// runs (+13%, +3%, +10%), +4% at 256,000, +2% and +9% at 10⁵; 3 and 20 no better than 10;
-    /// 5 in 2D −18% and −8%, so 2D and 1D keep 10.
+    /// 3D event scans 27 cells where a 2D one scans 9. In 3D every 5 events per particle is
+    /// faster than every 10 (most at N = 10⁶, a few percent at 10⁵), while 3 and 20 are no
+    /// better than 10; in 2D every 5 is slower than every 10, so 1D and 2D keep 10.
     const REORDER_EVENTS_PER_PARTICLE: u64 = if D == 3 { 5 } else { 10 };
 
     /// The initial state of `config`: random positions (melted from a lattice where random
@@ -642,7 +638,7 @@ impl<const D: usize> Simulation<D> {
             }
             // A merged-away partner fails the check too: its merge counted as a collision, and
             // no prediction made since can name it (it left the cells). Asking whether it is
-            // alive read a line that nothing had asked for: 3.7% of the samples at φ = 0.1.
+            // alive would read a line that nothing has asked for, a miss at almost every event.
             if self.bodies[j].count == p.partner_count {
                 debug_assert!(self.alive[j], "particle {i}'s partner {j} merged away");
                 self.collide(i, j)
@@ -734,8 +730,8 @@ impl<const D: usize> Simulation<D> {
         let (axis, forward) = ((code / 2) as usize, code % 2 == 1);
         let coord = *self.grid.coord(i);
         // Each element chosen, not the one at `axis` overwritten: a store at a run-time index
-        // into the copy, read back whole, could not be forwarded from the store buffer (3% of
-        // the samples at 3D φ = 0.1 stalled on that read).
+        // into the copy, read back whole, cannot be forwarded from the store buffer, and the
+        // read stalls until the store reaches the cache.
         let destination = std::array::from_fn(|k| {
             select_unpredictable(k == axis, self.grid.step(coord[k], forward), coord[k])
         });
@@ -934,8 +930,8 @@ impl<const D: usize> Simulation<D> {
     /// Times the first `len` of the scan's candidates: in 3D four at a time in AVX's four-lane
     /// vectors where the CPU has them ([`Self::time_chunk_avx`]). A 3D scan holds 16
     /// candidates at φ = 0.3; a 1D or 2D scan only 3 or 4, so that filling up the last group of
-    /// four costs what the lanes save (the four-lane filter alone, callgrind: 3D N = 4000
-    /// −18.6% instructions, 1D +2.5%, 2D −0.1%).
+    /// four costs what the lanes save (the four-lane filter saves about a fifth of the
+    /// instructions in 3D and none in 1D or 2D).
     #[inline(always)]
     fn time_chunk<const WRAPS: bool, const EQUAL_DIAMETERS: bool>(
         &self,
@@ -1032,8 +1028,8 @@ impl<const D: usize> Simulation<D> {
     /// also refuses a pair that cannot touch before the best found so far; here the horizon is
     /// the chunk's start's: the two choose differently only where a root lies within rounding of
     /// that best.) A candidate's body is read as pairs of its fields, two 16-byte loads and two
-    /// shuffles per pair of fields of four bodies: no gathers (session 18's AVX-512 gathers were
-    /// slower than scalar code). The indices are read one by one, as the walk stored them (a
+    /// shuffles per pair of fields of four bodies: no gathers (AVX-512 gathers are slower here
+    /// than scalar code). The indices are read one by one, as the walk stored them (a
     /// wide read of narrow stores just made would wait for them to reach the cache); the last
     /// group is filled up with `i`, which never passes (its separation and relative velocity
     /// are zero, so it does not approach).
@@ -1481,12 +1477,12 @@ impl<const D: usize> Simulation<D> {
         self.n_at_regrid = self.n_alive;
         // Cells are at least as wide as the largest contact distance. In 2D and 3D the narrowest
         // are the fastest while they hold enough particles: fewer candidates per prediction
-        // outweigh the extra crossings (3D φ = 0.3: +22%, φ = 0.1: +40% against cells of unit
-        // occupancy). In a dilute elastic gas crossings dominate (3D φ = 0.05: 7.3 events per
-        // collision) and cells of a mean occupancy of [`ELASTIC_CELL_OCCUPANCY`] pay. An
-        // inelastic gas clusters, and cells sized for its dilute mean slowed its clustered state
-        // (2D, e = 0.8, φ = 0.08, to t = 10⁴: 1.7σ against σ, −20% per collision), so it keeps
-        // the narrowest. In 1D a neighbourhood is three cells, and with cells of side σ 3.3 of
+        // outweigh the extra crossings (at 3D φ = 0.3 and 0.1 a fifth to two fifths faster than
+        // cells of unit occupancy). In a dilute elastic gas crossings dominate (3D φ = 0.05: 7.3
+        // events per collision) and cells of a mean occupancy of [`ELASTIC_CELL_OCCUPANCY`] pay.
+        // An inelastic gas clusters, and cells sized for its dilute mean slow its clustered state
+        // (2D, e = 0.8, φ = 0.08, to t = 10⁴: cells of 1.7σ cost a fifth more per collision than
+        // cells of σ), so it keeps the narrowest. In 1D a neighbourhood is three cells, and with cells of side σ 3.3 of
         // the 4.3 events per collision are crossings (φ = 0.3); cells of unit occupancy are
         // faster there. Growing spheres get room to grow.
         let occupancy = match self.rule {

@@ -78,7 +78,7 @@ fn random_insertion<const D: usize>(
 /// rebuild sit in `recent` with a linked list per cell; when they reach an eighth of cells plus
 /// spheres, everything is sorted again (O(cells + n) each time). The decisions are those of a
 /// test against every sphere kept, made with the same arithmetic, so a seed gives the same
-/// placement as before this layout (tested against a brute-force search).
+/// placement as a brute-force search over all of them (tested).
 struct InsertionGrid<const D: usize> {
     cells_per_side: usize,
     side: f64,

@@ -29,8 +29,8 @@ const EVENTS_PER_BUCKET: f64 = 2.0;
 /// How far ahead of the current bucket [`EventQueue::look_ahead`] walks the lists at most.
 const LOOK_AHEAD_BUCKETS: u64 = 16;
 /// Below this many particles (1 MB of entries) the entries stay in the private caches and
-/// [`EventQueue::look_ahead`] is only work: without this, 3D N = 4000 ran at 0.876 against
-/// 1.124 and N = 32,000 at 0.977 against 1.023 (rotated rounds), where N = 10⁵ gained.
+/// [`EventQueue::look_ahead`] is only work: it slows 3D N = 4000 by about a fifth and
+/// N = 32,000 by a few percent, and pays from N = 10⁵ up.
 const LOOK_AHEAD_MIN_PARTICLES: usize = 1 << 16;
 
 /// A particle's event and its place in the queue, together in 16 bytes (never across two
@@ -186,11 +186,10 @@ impl EventQueue {
     /// Walks the lists of the coming buckets one entry further, asking for it, so that the
     /// calendar's turn into those buckets finds their entries in cache. A list runs from the
     /// last event filed to the first: its tail was filed long ago and is cold, and each entry
-    /// names the next, so turning into a bucket was a chain of misses. Two walks, on lists of
+    /// names the next, so turning into a bucket would be a chain of misses. Two walks, on lists of
     /// different buckets, take turns, so that each reads the entry it asked for a whole event
-    /// earlier (called twice per event): with one walk, which read the entry asked for half an
-    /// event earlier, that read was the line where 5.4% of the samples of 3D φ = 0.1 fell
-    /// (`perf record -e cpu-clock`).
+    /// earlier (called twice per event): a single walk would read the entry asked for only half
+    /// an event earlier, often before it has arrived.
     ///
     /// Returns the particle whose entry it asked for: one whose event is due within
     /// [`LOOK_AHEAD_BUCKETS`] buckets, unless refiled since.

@@ -46,9 +46,8 @@ pub fn minimum_image<const D: usize>(mut d: Vector<D>, box_len: f64) -> Vector<D
 }
 
 /// [`minimum_image`] without branches, for the separations of a scan that reaches across the
-/// box's edge, where which of them wrap is a coin toss. Only there: in every use it cost 1.7%
-/// more instructions at 3D N = 4000 and 2D lost 2% (1/6 rotated rounds), where separations
-/// seldom wrap and the branches are foreseen.
+/// box's edge, where which of them wrap is a coin toss. Only there: elsewhere separations
+/// seldom wrap, the branches are foreseen, and the branch-free form costs a few percent more.
 #[inline(always)]
 pub fn minimum_image_unpredictable<const D: usize>(mut d: Vector<D>, box_len: f64) -> Vector<D> {
     let half = 0.5 * box_len;
