@@ -2,46 +2,27 @@
 //! the files they write: PNG pixels, extended XYZ contents, exponents.json.
 //!
 //! The rendering tests need a graphics adapter; lavapipe (`mesa-vulkan-drivers`, installed by
-//! `.ci/run`) is enough. Where there is none they check the one-sentence refusal instead.
+//! `.ci/run`) is enough. Where there is none they check the one-sentence refusal instead and
+//! skip the pixel checks with one line on stderr, or fail under CI (`CI` set).
 
 mod common;
 
 use std::path::Path;
 
 use common::{clump, clump_env, linear, scratch, stderr};
+
+/// Whether this machine can render at all; without an adapter `clump render` must say so in
+/// one sentence with exit status 1, which [`common::adapter_refusal`] checks instead.
+fn have_adapter() -> bool {
+    common::have_adapter("the pixel checks of clump render")
+}
+
 use image::RgbaImage;
 
 /// The smallest system worth rendering: ten spheres at t = 0.
 const TINY_RENDER: &[&str] = &[
     "render", "--model", "bam", "--dim", "2", "--phi", "0.1", "--n", "10", "--at", "0",
 ];
-
-/// Whether this machine can render at all; without an adapter `clump render` must say so in
-/// one sentence with exit status 1, which is checked here instead.
-fn have_adapter() -> bool {
-    let out = scratch("probe.png");
-    let o = clump(
-        &[
-            TINY_RENDER,
-            &[
-                "--width",
-                "8",
-                "--height",
-                "8",
-                "--out",
-                out.to_str().unwrap(),
-            ],
-        ]
-        .concat(),
-    );
-    if o.status.success() {
-        return true;
-    }
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(stderr(&o).contains("mesa-vulkan-drivers"), "{}", stderr(&o));
-    eprintln!("SKIPPING pixel checks: no graphics adapter");
-    false
-}
 
 fn png(path: &Path) -> RgbaImage {
     image::open(path)

@@ -584,18 +584,22 @@ fn picking_reports_the_particle_under_the_cursor() {
 
 // ---- the real window ----
 
+/// Whether the window tests can run here: `xvfb-run` and a graphics adapter. If not, says so
+/// in one line naming the packages (a failure under CI) and the test returns.
+fn can_open_a_window(test: &str) -> bool {
+    if !common::have_xvfb_run() {
+        common::skip(
+            test,
+            "xvfb-run is not installed",
+            &format!("{} {}", common::WINDOW_PACKAGES, common::ADAPTER_PACKAGES),
+        );
+        return false;
+    }
+    common::have_adapter(test)
+}
+
 /// `clump explore ARGS` in a virtual X server with software rendering.
 fn explore_under_xvfb(args: &[&str], runtime_dir: &Path) -> Output {
-    let has_xvfb = Command::new("sh")
-        .args(["-c", "command -v xvfb-run"])
-        .output()
-        .is_ok_and(|o| o.status.success());
-    assert!(
-        has_xvfb,
-        "xvfb-run is not installed: the explorer's window test needs the Debian packages xvfb \
-         xauth libx11-xcb1 libxcursor1 libxi6 libxrandr2 libxkbcommon-x11-0 and \
-         mesa-vulkan-drivers (.ci/run installs them)"
-    );
     let mut command = Command::new("xvfb-run");
     command
         .args(["-a", "-s", "-screen 0 1280x800x24"])
@@ -681,6 +685,9 @@ fn run_smoke(name: &str, system: &[&str], frames: &str) -> (image::RgbaImage, St
 
 #[test]
 fn the_window_draws_particles_and_live_plots() {
+    if !can_open_a_window("the explorer's 2D window test") {
+        return;
+    }
     let (image, stdout) = run_smoke("2d", &["--preset", "clustering"], "20");
     assert_eq!((image.width(), image.height()), (1280, 800));
     let scene = layout_rect(&stdout, "scene");
@@ -717,6 +724,9 @@ fn coloured(image: &image::RgbaImage, rect: [u32; 4]) -> usize {
 
 #[test]
 fn the_window_shows_1d_and_3d_systems() {
+    if !can_open_a_window("the explorer's 1D and 3D window test") {
+        return;
+    }
     // A granular gas in 3D: aggregation would be down to a few spheres by the last frame.
     let gas_3d = [
         "--model", "ggm", "--dim", "3", "--phi", "0.2", "--n", "5000",

@@ -1,5 +1,6 @@
 //! Rendering checked on real pixels: colours, radii, coverage, occlusion, periodic images and
-//! the colour bar. Skips (with a message) only when the machine has no graphics adapter at all.
+//! the colour bar. Skips (with one line on stderr) only when the machine has no graphics adapter
+//! at all, and fails then instead under CI (`CI` set).
 
 mod common;
 
@@ -23,7 +24,7 @@ fn headless() -> Option<MutexGuard<'static, Headless>> {
             Some(Mutex::new(h))
         }
         Err(e @ RenderError::NoAdapter(_)) => {
-            eprintln!("SKIPPING render test: {e}");
+            common::skip("the render tests", &e.to_string(), common::ADAPTER_PACKAGES);
             None
         }
         Err(e) => panic!("{e}"),

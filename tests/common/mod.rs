@@ -93,3 +93,88 @@ pub fn linear(c: u8) -> f64 {
         ((c + 0.055) / 1.055).powf(2.4)
     }
 }
+
+/// The Debian packages that give wgpu a software graphics adapter (lavapipe through Vulkan;
+/// llvmpipe through EGL).
+pub const ADAPTER_PACKAGES: &str =
+    "mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri";
+
+/// The Debian packages that give the explorer a window without a screen (`xvfb-run`).
+pub const WINDOW_PACKAGES: &str =
+    "xvfb xauth libx11-xcb1 libxcursor1 libxi6 libxrandr2 libxkbcommon-x11-0";
+
+/// Whether the tests run under continuous integration (`CI` set, as `.ci/run` does and CI
+/// services do), where every test must run: a missing package is then a failure, not a skip.
+pub fn in_ci() -> bool {
+    std::env::var("CI").is_ok_and(|v| !v.is_empty() && v != "0" && v != "false")
+}
+
+/// A test that cannot run on this machine: says so in one line on stderr, naming the Debian
+/// packages that would let it run, and returns so that the caller can return; under CI
+/// ([`in_ci`]) it fails instead.
+pub fn skip(test: &str, why: &str, packages: &str) {
+    let line = format!("SKIPPING {test}: {why}; install the Debian packages {packages}");
+    assert!(!in_ci(), "{line} (CI is set, so this is a failure)");
+    eprintln!("{line}");
+}
+
+/// Whether `xvfb-run` is on the PATH.
+pub fn have_xvfb_run() -> bool {
+    Command::new("sh")
+        .args(["-c", "command -v xvfb-run"])
+        .output()
+        .is_ok_and(|o| o.status.success())
+}
+
+/// Why `clump render` cannot draw on this machine, or `None` if it can: a tiny picture is
+/// drawn once per test binary. Without an adapter the refusal must be the one-sentence message
+/// naming the package (exit status 1); anything else is a failure of its own.
+pub fn adapter_refusal() -> Option<String> {
+    static REFUSAL: std::sync::OnceLock<Option<String>> = std::sync::OnceLock::new();
+    REFUSAL
+        .get_or_init(|| {
+            let out = scratch("adapter-probe.png");
+            let o = clump(&[
+                "render",
+                "--model",
+                "bam",
+                "--dim",
+                "2",
+                "--phi",
+                "0.1",
+                "--n",
+                "10",
+                "--at",
+                "0",
+                "--width",
+                "8",
+                "--height",
+                "8",
+                "--out",
+                out.to_str().unwrap(),
+            ]);
+            if o.status.success() {
+                return None;
+            }
+            let err = stderr(&o);
+            assert_eq!(o.status.code(), Some(1), "{err}");
+            assert!(err.contains("mesa-vulkan-drivers"), "{err}");
+            Some(err.trim().to_string())
+        })
+        .clone()
+}
+
+/// Whether this machine has a graphics adapter; if not, [`skip`]s `test` (a failure under CI).
+pub fn have_adapter(test: &str) -> bool {
+    match adapter_refusal() {
+        None => true,
+        Some(why) => {
+            skip(
+                test,
+                &format!("no graphics adapter ({why})"),
+                ADAPTER_PACKAGES,
+            );
+            false
+        }
+    }
+}
