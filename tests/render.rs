@@ -23,8 +23,12 @@ fn headless() -> Option<MutexGuard<'static, Headless>> {
             eprintln!("rendering on {}", h.gpu().describe());
             Some(Mutex::new(h))
         }
-        Err(e @ RenderError::NoAdapter(_)) => {
-            common::skip("the render tests", &e.to_string(), common::ADAPTER_PACKAGES);
+        Err(RenderError::NoAdapter(_)) => {
+            common::skip(
+                "the render tests",
+                "no graphics adapter",
+                common::ADAPTER_PACKAGES,
+            );
             None
         }
         Err(e) => panic!("{e}"),

@@ -115,7 +115,10 @@ pub fn in_ci() -> bool {
 pub fn skip(test: &str, why: &str, packages: &str) {
     let line = format!("SKIPPING {test}: {why}; install the Debian packages {packages}");
     assert!(!in_ci(), "{line} (CI is set, so this is a failure)");
-    eprintln!("{line}");
+    // Written to the stream itself, not through eprintln!, which the test harness captures:
+    // the line shows in a plain `cargo test`.
+    use std::io::Write as _;
+    let _ = writeln!(std::io::stderr(), "{line}");
 }
 
 /// Whether `xvfb-run` is on the PATH.
@@ -164,16 +167,15 @@ pub fn adapter_refusal() -> Option<String> {
         .clone()
 }
 
-/// Whether this machine has a graphics adapter; if not, [`skip`]s `test` (a failure under CI).
+/// Whether this machine has a graphics adapter; if not, [`skip`]s `test` (a failure under CI),
+/// saying so once per test binary.
 pub fn have_adapter(test: &str) -> bool {
+    static SAID: std::sync::Once = std::sync::Once::new();
     match adapter_refusal() {
         None => true,
-        Some(why) => {
-            skip(
-                test,
-                &format!("no graphics adapter ({why})"),
-                ADAPTER_PACKAGES,
-            );
+        Some(_) => {
+            // Under CI the first call fails, and so every later one (the Once is poisoned).
+            SAID.call_once(|| skip(test, "no graphics adapter", ADAPTER_PACKAGES));
             false
         }
     }
