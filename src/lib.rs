@@ -34,6 +34,10 @@
 //! assert!(m.kinetic_energy < e0); // inelastic collisions cool the gas
 //! println!("t = {}: {} collisions, E/E0 = {:.3}", m.time, m.collisions, m.kinetic_energy / e0);
 //! ```
+// The command line's doc comments are also its `--help` text (clap), where a placeholder such
+// as `t<time>.png` is written as the user types it, not as HTML.
+#![allow(rustdoc::invalid_html_tags)]
+
 pub mod allocator;
 pub mod analysis;
 pub mod cli;

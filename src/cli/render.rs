@@ -104,7 +104,7 @@ pub enum Scale {
 }
 
 /// The paper's snapshot figures. The paper gives the systems but not all times; see
-/// [`PresetSpec`] for the choices.
+/// `PresetSpec` for the choices.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Preset {
     /// 2D BAM, φ = 0.08, L = 512 at t = 100 and 1000, the central quarter of the box

@@ -6,8 +6,8 @@
 //!                               <──Command (channel, in order)── window
 //! ```
 //! The simulation runs on its own thread ([`worker`]) and never waits for the window; the window
-//! ([`app`]) draws the newest frame with the same renderer as headless images and lays the egui
-//! panels ([`ui`]) around it.
+//! (`app`) draws the newest frame with the same renderer as headless images and lays the egui
+//! panels (`ui`) around it.
 
 mod app;
 mod capture;

@@ -80,7 +80,7 @@ pub fn write(
     Ok(())
 }
 
-/// [`write`] into a new file at `path` (replacing one that is there).
+/// [`write()`] into a new file at `path` (replacing one that is there).
 pub fn write_file(path: &Path, snapshot: &Snapshot, extra: &[(&str, String)]) -> io::Result<()> {
     let mut out = BufWriter::new(File::create(path)?);
     write(&mut out, snapshot, extra)?;

@@ -24,9 +24,9 @@ const COUNT_SATURATED: u32 = u32::MAX >> INDEX_BITS;
 const EMPTY: u32 = 0;
 
 /// A walk's place in a cell list, in the format of a head word: the member it is at, and how
-/// many members are left from there on, that one included (if [`COUNT_SATURATED`], at least
+/// many members are left from there on, that one included (if `COUNT_SATURATED`, at least
 /// that many: the walk then runs to the [`NONE`] link). A cell's head word is the cursor at its
-/// first member, so that a walk starts without decoding it; [`EMPTY`] is no place at all.
+/// first member, so that a walk starts without decoding it; `EMPTY` is no place at all.
 #[derive(Clone, Copy, PartialEq, Debug)]
 pub struct Cursor(u32);
 
@@ -281,7 +281,7 @@ impl<const D: usize> Grid<D> {
         Cursor(self.head[cell])
     }
 
-    /// The first member of `cell` and how many it holds (if [`COUNT_SATURATED`], at least that
+    /// The first member of `cell` and how many it holds (if `COUNT_SATURATED`, at least that
     /// many); the first is meaningless for an empty cell.
     #[inline(always)]
     pub fn list_start(&self, cell: usize) -> (u32, u32) {

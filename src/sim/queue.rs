@@ -192,7 +192,7 @@ impl EventQueue {
     /// an event earlier, often before it has arrived.
     ///
     /// Returns the particle whose entry it asked for: one whose event is due within
-    /// [`LOOK_AHEAD_BUCKETS`] buckets, unless refiled since.
+    /// `LOOK_AHEAD_BUCKETS` buckets, unless refiled since.
     #[inline(always)]
     pub fn look_ahead(&mut self) -> Option<usize> {
         if self.entries.len() < LOOK_AHEAD_MIN_PARTICLES {

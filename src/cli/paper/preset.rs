@@ -109,7 +109,7 @@ pub struct ScaleSpec {
 #[derive(Debug, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct CaseSpec {
-    /// Legend and table label [default: "φ = <phi>"].
+    /// Legend and table label (default: `φ = <phi>`).
     pub label: Option<String>,
     pub model: Option<Model>,
     pub dim: Option<usize>,
