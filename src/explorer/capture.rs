@@ -153,7 +153,24 @@ mod tests {
 
     #[test]
     fn the_png_export_writes_a_picture_of_the_size_asked() {
-        let gpu = crate::render::Gpu::headless().expect("a (software) graphics adapter");
+        // Like the integration tests (tests/common): without an adapter one line and a skip,
+        // except under CI, where the adapter's packages are installed and must work.
+        let gpu = match crate::render::Gpu::headless() {
+            Ok(gpu) => gpu,
+            Err(crate::render::RenderError::NoAdapter(_))
+                if !std::env::var("CI")
+                    .is_ok_and(|v| !v.is_empty() && v != "0" && v != "false") =>
+            {
+                use std::io::Write as _;
+                let _ = writeln!(
+                    std::io::stderr(),
+                    "SKIPPING the PNG export test: no graphics adapter; install the Debian \
+                     packages mesa-vulkan-drivers libvulkan1 libegl1 libegl-mesa0 libgl1-mesa-dri"
+                );
+                return;
+            }
+            Err(e) => panic!("{e} (CI is set, so a missing adapter is a failure)"),
+        };
         let mut renderer = Renderer::new(&gpu.device, &gpu.queue, EXPORT_FORMAT).unwrap();
         // Four large discs in a box of 10.
         let snapshot = Snapshot {
