@@ -24,9 +24,9 @@ const COUNT_SATURATED: u32 = u32::MAX >> INDEX_BITS;
 const EMPTY: u32 = 0;
 
 /// A walk's place in a cell list, in the format of a head word: the member it is at, and how
-/// many members are left from there on, that one included (if [`COUNT_SATURATED`], at least
+/// many members are left from there on, that one included (if `COUNT_SATURATED`, at least
 /// that many: the walk then runs to the [`NONE`] link). A cell's head word is the cursor at its
-/// first member, so that a walk starts without decoding it; [`EMPTY`] is no place at all.
+/// first member, so that a walk starts without decoding it; `EMPTY` is no place at all.
 #[derive(Clone, Copy, PartialEq, Debug)]
 pub struct Cursor(u32);
 
@@ -281,7 +281,7 @@ impl<const D: usize> Grid<D> {
         Cursor(self.head[cell])
     }
 
-    /// The first member of `cell` and how many it holds (if [`COUNT_SATURATED`], at least that
+    /// The first member of `cell` and how many it holds (if `COUNT_SATURATED`, at least that
     /// many); the first is meaningless for an empty cell.
     #[inline(always)]
     pub fn list_start(&self, cell: usize) -> (u32, u32) {
@@ -408,8 +408,8 @@ impl<const D: usize> Grid<D> {
     /// The 3^(D−1) cells that become neighbours when a particle enters the cell `coord` by moving
     /// along `axis` (forward if `forward`): the far layer of its new neighbourhood, in the order
     /// of [`Self::neighbourhood`]. Inlined, and with loops of a length fixed by `D` alone, where
-    /// a product over a run-time choice of axes took some 500 instructions (callgrind) and a copy
-    /// of the whole set on return, at every crossing.
+    /// a product over a run-time choice of axes costs some 500 instructions and a copy of the
+    /// whole set on return, at every crossing.
     #[inline(always)]
     pub fn new_layer(&self, coord: &[u32; D], axis: usize, forward: bool) -> CellSet {
         let mut set = ([0; 27], 0);
