@@ -1,10 +1,10 @@
-//! `clump bench`: engine throughput on the standard systems of the speed issue, with the
-//! equilibration outside the timed part.
+//! `clump bench`: engine throughput on the standard systems, with the equilibration outside the
+//! timed part.
 //!
 //! Each system runs in a process of its own (this binary again, with `--system`), so that its
 //! peak memory is its own and its speed does not depend on what ran before it: in one process,
-//! the heap left by the 3D systems made the identical 2D and 1D code of two builds differ by
-//! 10% (session 7).
+//! the heap left by the 3D systems makes the identical 2D and 1D code of two builds differ by
+//! 10%.
 
 use std::process::Command;
 use std::time::Instant;
@@ -44,7 +44,7 @@ struct System {
     t_end: Option<f64>,
 }
 
-/// The speed issue's systems in every dimension, with the size scaling of the 3D elastic gas at
+/// The standard systems in every dimension, with the size scaling of the 3D elastic gas at
 /// φ = 0.3 (N = 4000 to 10⁶, the sizes of Smallenburg's published scaling).
 const SYSTEMS: [System; 12] = [
     System {

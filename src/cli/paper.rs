@@ -961,7 +961,7 @@ fn markdown(
         writeln!(
             s,
             "\nThe GGM mass is the mean mass of the clusters, regions denser than φ_c on a grid \
-             (README, \"Clusters of the granular gas\"). Each column refits ζ with the mass of another \
+             (docs/models.md, \"Clusters of the granular gas\"). Each column refits ζ with the mass of another \
              definition over the same samples as the run's own (so that a shift measures the \
              definition, not a different range): φ_c × 0.8 and × 1.2, the grid cell × 0.5 and \
              × 2. Entries are ζ, and below it the shift from the run's own definition with its \
