@@ -449,6 +449,7 @@ impl Looper {
                 if self.state == RunState::Running || self.step_until.is_some() {
                     self.state = RunState::Paused;
                     self.step_until = None;
+                    self.report_samples(true);
                     self.publish();
                 }
             }
@@ -600,6 +601,7 @@ impl Looper {
             self.pace.adapt(now.elapsed(), self.options.batch);
         }
         if let Err(e) = result {
+            self.report_samples(true);
             self.sample_live();
             self.stop(e.to_string());
             self.publish();
@@ -616,6 +618,8 @@ impl Looper {
             if reached {
                 self.state = RunState::Paused;
             }
+            // A paused run has reported every scheduled sample it has taken.
+            self.report_samples(true);
             self.sample_live();
             self.publish();
             return None;
