@@ -67,6 +67,7 @@ struct Grid {
     /// Cells per side.
     n: usize,
     side: f64,
+    inverse_side: f64,
     /// Axes within a plane: all but the last for d ≥ 2, the whole line in 1D.
     plane_axes: usize,
     /// Cells in a plane.
@@ -85,10 +86,12 @@ impl Grid {
             plane_len < GAS as usize,
             "{plane_len} cells in a plane are more than a cluster grid indexes"
         );
+        let side = box_len / n as f64;
         Self {
             dim,
             n,
-            side: box_len / n as f64,
+            side,
+            inverse_side: 1.0 / side,
             plane_axes,
             plane_len,
             planes: if dim == 1 { 1 } else { n },
@@ -100,13 +103,32 @@ impl Grid {
         self.plane_len / self.n
     }
 
-    /// The cell coordinate of `x` along one axis, periodically.
+    /// The cell coordinate of `x` along one axis, periodically: `floor(x / side)` as the
+    /// division rounds it.
     fn coordinate(&self, x: f32) -> usize {
-        let x = x as f64 / self.side;
         // floor without the libm call: truncation, one lower for negative fractions.
-        let truncated = x as isize;
-        let c = truncated - ((truncated as f64) > x) as isize;
-        c.rem_euclid(self.n as isize) as usize
+        let floor = |q: f64| {
+            let truncated = q as isize;
+            truncated - ((truncated as f64) > q) as isize
+        };
+        let x = x as f64;
+        // The product with the inverse is within 2^-51 q of the quotient, so its floor is the
+        // quotient's unless it lies that close to a whole number; only then is it divided.
+        let q = x * self.inverse_side;
+        let c = floor(q);
+        let fraction = q - c as f64;
+        let margin = 8.0 * f64::EPSILON * (q.abs() + 1.0);
+        let c = if fraction > margin && fraction < 1.0 - margin {
+            c
+        } else {
+            floor(x / self.side)
+        };
+        let n = self.n as isize;
+        if (0..n).contains(&c) {
+            c as usize
+        } else {
+            c.rem_euclid(n) as usize
+        }
     }
 
     /// The plane holding `p`, and its cell within the plane.
@@ -328,11 +350,15 @@ impl Labels {
     /// The clusters' statistics once every plane is labelled, masses summed in the snapshot's
     /// order and clusters taken in the order of their roots.
     fn stats(&mut self, masses: &[f32]) -> ClusterStats {
+        // Every label's parent is at most the label, so one pass upwards points each at its
+        // root.
+        for label in 0..self.parent.len() {
+            self.parent[label] = self.parent[self.parent[label] as usize];
+        }
         let mut cluster_mass = vec![0.0f64; self.parent.len()];
         for (&label, &m) in self.particle.iter().zip(masses) {
             if label != GAS {
-                let root = find(&mut self.parent, label);
-                cluster_mass[root as usize] += m as f64;
+                cluster_mass[self.parent[label as usize] as usize] += m as f64;
             }
         }
         let masses: Vec<f64> = cluster_mass.into_iter().filter(|&m| m > 0.0).collect();
@@ -633,11 +659,17 @@ impl ClusterSearch {
             Buffer::Window(k) => &mut self.window[k],
         };
         out.fill(0.0);
+        // Spheres of one size (a granular gas) share one volume, computed once.
+        let mut last = (f32::NAN, 0.0);
         for (&i, &cell) in self.order[range.clone()]
             .iter()
             .zip(&self.order_cell[range])
         {
-            out[cell as usize] += unit * snapshot.diameters[i as usize].powi(dim);
+            let sigma = snapshot.diameters[i as usize];
+            if sigma != last.0 {
+                last = (sigma, unit * sigma.powi(dim));
+            }
+            out[cell as usize] += last.1;
         }
         for axis in 0..grid.plane_axes {
             box_filter_along(grid.n, axis, out, &mut self.scratch);
