@@ -1,5 +1,5 @@
 //! `clump bench`: engine throughput on the standard systems, with the equilibration outside the
-//! timed part.
+//! timed part, then whole runs as `clump run` makes them, with and without their sampling.
 //!
 //! Each system runs in a process of its own (this binary again, with `--system`), so that its
 //! peak memory is its own and its speed does not depend on what ran before it: in one process,
@@ -159,6 +159,41 @@ const SYSTEMS: [System; 12] = [
 
 const MIN_TIMED_COLLISIONS: f64 = 1e6;
 
+/// A whole `clump run` as users run it, timed with its default sampling and with one sample
+/// per decade: the difference is what sampling costs.
+struct WholeRun {
+    name: &'static str,
+    args: &'static [&'static str],
+    /// The same run at about a tenth of the particles (`--quick`).
+    quick: &'static [&'static str],
+}
+
+const WHOLE_RUNS: [WholeRun; 2] = [
+    WholeRun {
+        name: "run-3d-elastic-phi0.1",
+        args: &[
+            "--model", "ggm", "--e", "1", "--dim", "3", "--phi", "0.1", "--n", "100000", "--t-end",
+            "10",
+        ],
+        quick: &[
+            "--model", "ggm", "--e", "1", "--dim", "3", "--phi", "0.1", "--n", "10000", "--t-end",
+            "10",
+        ],
+    },
+    // The paper's 3D granular gas (L = 120, 330,024 spheres) through Haff's regime.
+    WholeRun {
+        name: "run-3d-ggm-paper-box",
+        args: &[
+            "--model", "ggm", "--e", "0.8", "--dim", "3", "--phi", "0.1", "--box", "120",
+            "--t-end", "1000",
+        ],
+        quick: &[
+            "--model", "ggm", "--e", "0.8", "--dim", "3", "--phi", "0.1", "--box", "56", "--t-end",
+            "100",
+        ],
+    },
+];
+
 pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
     if let Some(name) = &args.system {
         let system = SYSTEMS
@@ -212,6 +247,65 @@ pub fn execute(args: &BenchArgs) -> anyhow::Result<()> {
         );
         print!("{}", String::from_utf8_lossy(&output.stdout));
     }
+    time_whole_runs(args, &exe)
+}
+
+/// Times each of [`WHOLE_RUNS`] twice, by default sampling and at one sample per decade, and
+/// prints the share of the default run's wall time that its sampling takes.
+fn time_whole_runs(args: &BenchArgs, exe: &std::path::Path) -> anyhow::Result<()> {
+    let selected: Vec<&WholeRun> = WHOLE_RUNS
+        .iter()
+        .filter(|r| {
+            args.only
+                .as_deref()
+                .is_none_or(|only| r.name.contains(only))
+        })
+        .collect();
+    if selected.is_empty() {
+        return Ok(());
+    }
+    println!(
+        "\n{:<24} {:>13} {:>13} {:>9} {:>13}",
+        "whole run", "wall s 30/dec", "wall s 1/dec", "sampling", "collisions/s"
+    );
+    let scratch = std::env::temp_dir().join(format!("clump-bench-{}", std::process::id()));
+    for run in selected {
+        let flags = if args.quick { run.quick } else { run.args };
+        let mut timed = Vec::new();
+        for per_decade in ["30", "1"] {
+            let out = scratch.join(per_decade);
+            let started = Instant::now();
+            let output = Command::new(exe)
+                .arg("run")
+                .args(flags)
+                .args(["--samples-per-decade", per_decade, "--quiet", "--force"])
+                .arg("--out")
+                .arg(&out)
+                .stderr(std::process::Stdio::inherit())
+                .output()
+                .with_context(|| format!("cannot run {}", run.name))?;
+            let wall = started.elapsed().as_secs_f64();
+            anyhow::ensure!(
+                output.status.success(),
+                "the run {} failed ({})",
+                run.name,
+                output.status
+            );
+            let summary: serde_json::Value =
+                serde_json::from_str(&std::fs::read_to_string(out.join("summary.json"))?)?;
+            timed.push((wall, summary["collisions"].as_f64().unwrap_or(0.0)));
+        }
+        let [(sampled, collisions), (bare, _)] = [timed[0], timed[1]];
+        println!(
+            "{:<24} {:>13.2} {:>13.2} {:>8.0}% {:>13.3e}",
+            run.name,
+            sampled,
+            bare,
+            100.0 * (sampled - bare) / sampled,
+            collisions / sampled
+        );
+    }
+    let _ = std::fs::remove_dir_all(&scratch);
     Ok(())
 }
 
