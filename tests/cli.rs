@@ -105,6 +105,30 @@ fn the_same_seed_gives_the_same_bytes() {
     }
 }
 
+/// Spheres just above a square or a cube number, at the highest packing fractions: the simple
+/// lattice would need a row more than fits, and a centred one is taken.
+#[test]
+fn dense_systems_just_above_a_square_or_cube_start() {
+    for (dim, phi, n) in [
+        ("3", "0.45", "1001"),
+        ("3", "0.48", "730"),
+        ("2", "0.7", "101"),
+    ] {
+        let out = scratch(&format!("lattice-{dim}-{n}"));
+        let result = run_into(
+            &out,
+            &[
+                "--model", "ggm", "--dim", dim, "--phi", phi, "--n", n, "--e", "0.9",
+            ],
+        );
+        assert!(
+            result.status.success(),
+            "{dim}D φ = {phi}, N = {n}: {}",
+            String::from_utf8_lossy(&result.stderr)
+        );
+    }
+}
+
 /// Each bad input gets exit status 2 and one sentence that names the flag.
 #[test]
 fn bad_input_is_refused_with_a_clear_message() {
@@ -191,6 +215,18 @@ fn bad_input_is_refused_with_a_clear_message() {
         (
             base(&["--model", "gas", "--dim", "2", "--phi", "0.3", "--n", "100"]),
             "--model",
+        ),
+        // The count a box holds is named by the flags that set it, as a finite number.
+        (
+            base(&[
+                "--model", "ggm", "--dim", "3", "--phi", "0.1", "--box", "1e9",
+            ]),
+            "--box 1000000000 at --phi 0.1: 1.9099e26 particles",
+        ),
+        // Too few spheres for any arrangement at the highest packing fraction.
+        (
+            base(&["--model", "ggm", "--dim", "2", "--phi", "0.7", "--n", "13"]),
+            "--phi",
         ),
         (
             base(&[

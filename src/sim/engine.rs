@@ -121,6 +121,11 @@ pub enum SimError {
     BadParticle { index: usize, what: &'static str },
     #[error("particles {i} and {j} overlap in the initial state")]
     InitialOverlap { i: usize, j: usize },
+    #[error(
+        "{n} spheres do not fit the box without overlap at this packing fraction: random \
+         insertion jams and no lattice of {n} sites has room; use more particles or a lower --phi"
+    )]
+    Crowded { n: usize },
     #[error("{n} particles are too many; at most {}", cells::MAX_PARTICLES)]
     TooMany { n: usize },
 }
@@ -203,6 +208,7 @@ impl<const D: usize> Simulation<D> {
         let positions = match init::place::<D>(config.n, config.box_len, &mut rng) {
             Placement::Random(p) => p,
             Placement::Lattice(p) => Self::melt(p, config, &mut rng)?,
+            Placement::Crowded => return Err(SimError::Crowded { n: config.n }),
         };
         let particles = Self::initial_particles(positions, config, &mut rng);
         Self::from_particles(config.box_len, config.rule(), particles)

@@ -10,9 +10,12 @@ use super::config::VelocityDistribution;
 use super::vector::{Vector, minimum_image, norm2, sub};
 
 /// How the positions were made: random ones can be used at once, a lattice must melt first.
+/// A few small systems at the highest packing fractions fit neither (in 2D at φ = 0.7 some
+/// n ≤ 20, in 3D at φ = 0.48 some n ≤ 58).
 pub enum Placement<const D: usize> {
     Random(Vec<Vector<D>>),
     Lattice(Vec<Vector<D>>),
+    Crowded,
 }
 
 /// `n` unit spheres in a periodic box of side `box_len`, uniformly at random without overlap.
@@ -25,7 +28,7 @@ pub fn place<const D: usize>(n: usize, box_len: f64, rng: &mut Pcg64) -> Placeme
     }
     match random_insertion(n, box_len, rng) {
         Some(positions) => Placement::Random(positions),
-        None => Placement::Lattice(lattice(n, box_len, rng)),
+        None => lattice(n, box_len, rng).map_or(Placement::Crowded, Placement::Lattice),
     }
 }
 
@@ -249,30 +252,123 @@ impl<const D: usize> InsertionGrid<D> {
     }
 }
 
-/// The first `n` sites, in random order, of the smallest simple lattice with at least `n` sites.
-fn lattice<const D: usize>(n: usize, box_len: f64, rng: &mut Pcg64) -> Vec<Vector<D>> {
+/// The first `n` sites, in random order, of a periodic lattice with room for unit spheres: the
+/// smallest simple lattice with at least `n` sites where its spacing is a diameter or more,
+/// else the roomiest of the simple, centred and (in 3D) face-centred lattices with any number
+/// of cells along each axis. Just above a square or a cube number of spheres the simple lattice
+/// needs a whole row more and its spacing falls below a diameter; a centred one holds twice the
+/// sites per cell.
+fn lattice<const D: usize>(n: usize, box_len: f64, rng: &mut Pcg64) -> Option<Vec<Vector<D>>> {
     let per_side = (n as f64).powf(1.0 / D as f64).ceil() as usize;
     let per_side = if per_side.pow(D as u32) < n {
         per_side + 1
     } else {
         per_side
     };
-    let spacing = box_len / per_side as f64;
-    let mut sites: Vec<Vector<D>> = (0..per_side.pow(D as u32))
-        .map(|s| {
-            let mut rest = s;
-            std::array::from_fn(|_| {
-                let c = rest % per_side;
-                rest /= per_side;
-                (c as f64 + 0.5) * spacing
-            })
-        })
-        .collect();
+    let mut sites = if box_len / per_side as f64 >= 1.0 {
+        lattice_sites(&[[0.0; D]], [per_side; D], box_len, 0.5)
+    } else {
+        let (basis, cells) = roomiest_lattice::<D>(n, box_len)?;
+        lattice_sites(&basis, cells, box_len, 0.25)
+    };
     for k in (1..sites.len()).rev() {
         sites.swap(k, rng.random_range(0..=k));
     }
     sites.truncate(n);
-    sites
+    Some(sites)
+}
+
+/// Every site of the lattice with `cells[k]` cells along axis k and the sites `basis` (in cell
+/// units) in each, shifted by `shift` cells from the origin; axis 0 runs fastest.
+fn lattice_sites<const D: usize>(
+    basis: &[[f64; D]],
+    cells: [usize; D],
+    box_len: f64,
+    shift: f64,
+) -> Vec<Vector<D>> {
+    let total: usize = cells.iter().product();
+    let side: [f64; D] = std::array::from_fn(|k| box_len / cells[k] as f64);
+    (0..total)
+        .flat_map(|c| {
+            let mut rest = c;
+            let cell: [usize; D] = std::array::from_fn(|k| {
+                let i = rest % cells[k];
+                rest /= cells[k];
+                i
+            });
+            basis.iter().map(move |offset| {
+                std::array::from_fn(|k| (cell[k] as f64 + offset[k] + shift) * side[k])
+            })
+        })
+        .collect()
+}
+
+/// The basis and cells per axis of the lattice with at least `n` sites whose nearest sites are
+/// farthest apart, if that is more than a diameter.
+fn roomiest_lattice<const D: usize>(n: usize, box_len: f64) -> Option<(Vec<[f64; D]>, [usize; D])> {
+    let mut bases: Vec<Vec<[f64; D]>> = vec![vec![[0.0; D]], vec![[0.0; D], [0.5; D]]];
+    if D == 3 {
+        bases.push(
+            [
+                [0.0, 0.0, 0.0],
+                [0.5, 0.5, 0.0],
+                [0.5, 0.0, 0.5],
+                [0.0, 0.5, 0.5],
+            ]
+            .iter()
+            .map(|o| std::array::from_fn(|k| o[k]))
+            .collect(),
+        );
+    }
+    let mut best: Option<(f64, usize, [usize; D])> = None;
+    for (b, basis) in bases.iter().enumerate() {
+        let ideal = (n as f64 / basis.len() as f64).powf(1.0 / D as f64).ceil() as usize;
+        let (low, high) = (ideal.saturating_sub(2).max(1), ideal + 2);
+        let choices = (high - low + 1).pow(D as u32);
+        for choice in 0..choices {
+            let mut rest = choice;
+            let cells: [usize; D] = std::array::from_fn(|_| {
+                let m = low + rest % (high - low + 1);
+                rest /= high - low + 1;
+                m
+            });
+            if basis.len() * cells.iter().product::<usize>() < n {
+                continue;
+            }
+            let room = nearest_sites(basis, cells, box_len);
+            if best.is_none_or(|(r, ..)| room > r) {
+                best = Some((room, b, cells));
+            }
+        }
+    }
+    let (room, b, cells) = best?;
+    // A margin over touching, so that rounding in the positions cannot make an overlap.
+    (room >= 1.0 + 1e-9).then(|| (bases.swap_remove(b), cells))
+}
+
+/// The distance between the nearest two sites of a periodic lattice: cells are rectangular,
+/// so the nearest image of each pair of basis sites lies within one cell along every axis.
+fn nearest_sites<const D: usize>(basis: &[[f64; D]], cells: [usize; D], box_len: f64) -> f64 {
+    let side: [f64; D] = std::array::from_fn(|k| box_len / cells[k] as f64);
+    let mut nearest = f64::INFINITY;
+    for p in basis {
+        for q in basis {
+            for shift in 0..3usize.pow(D as u32) {
+                let mut rest = shift;
+                let d2: f64 = (0..D)
+                    .map(|k| {
+                        let j = (rest % 3) as f64 - 1.0;
+                        rest /= 3;
+                        ((q[k] - p[k] + j) * side[k]).powi(2)
+                    })
+                    .sum();
+                if d2 > 0.0 {
+                    nearest = nearest.min(d2.sqrt());
+                }
+            }
+        }
+    }
+    nearest
 }
 
 /// Velocities for particles of the given masses: zero total momentum, kT = Σ m v² / (d (N − 1)) = 1.
@@ -384,6 +480,32 @@ mod tests {
         match place::<3>(n, box_len, &mut rng) {
             Placement::Lattice(p) => assert!(no_overlap(&p, box_len) && p.len() == n),
             Placement::Random(_) => panic!("random insertion should not reach φ = 0.45 in 3D"),
+            Placement::Crowded => panic!("500 spheres fit a lattice at φ = 0.45"),
+        }
+    }
+
+    #[test]
+    fn lattices_have_room_up_to_the_highest_packing_fraction_for_every_n() {
+        // Every n from those that some lattice fits at the highest φ on, and n just above
+        // squares and cubes, where the simple lattice needs a whole row more.
+        let cases = |dim: usize, smallest: usize, sides: std::ops::RangeInclusive<usize>| {
+            let above = sides.map(move |k| k.pow(dim as u32) + 1);
+            (smallest..150)
+                .chain(above.filter(move |&n| n >= 150))
+                .collect::<Vec<usize>>()
+        };
+        let box_of =
+            |n: usize, dim: usize, phi: f64, x: f64| (n as f64 * x / phi).powf(1.0 / dim as f64);
+        let mut rng = Pcg64::seed_from_u64(7);
+        for n in cases(2, 21, 2..=40) {
+            let box_len = box_of(n, 2, 0.70, PI / 4.0);
+            let p = lattice::<2>(n, box_len, &mut rng).expect("a lattice with room");
+            assert!(p.len() == n && no_overlap(&p, box_len), "2D, n = {n}");
+        }
+        for n in cases(3, 59, 2..=12) {
+            let box_len = box_of(n, 3, 0.48, PI / 6.0);
+            let p = lattice::<3>(n, box_len, &mut rng).expect("a lattice with room");
+            assert!(p.len() == n && no_overlap(&p, box_len), "3D, n = {n}");
         }
     }
 
