@@ -9,6 +9,7 @@ pub mod run;
 use clap::{Args, Parser, Subcommand};
 
 use crate::observe::ClusterDefinition;
+use crate::observe::clusters::unit_diameter_volume;
 use crate::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
 
 #[derive(Parser, Debug)]
@@ -119,8 +120,16 @@ impl ModelArgs {
             }
             (None, None) => return Err(usage("give exactly one of --n or --box")),
         };
-        if let SystemSize::Particles(n) = size {
-            check_memory(n)?;
+        // Checked before anything is built, with the flags that set the count.
+        match size {
+            SystemSize::Particles(n) => check_memory(n as f64, &format!("--n {n}"))?,
+            SystemSize::BoxSide(l)
+                if l > 0.0 && phi > 0.0 && phi < 1.0 && (1..=3).contains(&dim) =>
+            {
+                let count = phi * l.powi(dim as i32) / unit_diameter_volume(dim);
+                check_memory(count, &format!("--box {l} at --phi {phi}"))?;
+            }
+            SystemSize::BoxSide(_) => {}
         }
         let guard = CollapseGuard {
             tc: self.tc,
@@ -137,7 +146,6 @@ impl ModelArgs {
             self.velocities,
         )
         .map_err(|e| usage(e.to_string()))?;
-        check_memory(config.n)?;
         Ok(config)
     }
 }
@@ -145,20 +153,29 @@ impl ModelArgs {
 /// Engine memory per particle, with room for the initialisation and the cluster grid.
 const BYTES_PER_PARTICLE_ESTIMATE: u64 = 400;
 
-fn check_memory(n: usize) -> anyhow::Result<()> {
-    let needed = n as u64 * BYTES_PER_PARTICLE_ESTIMATE;
+/// Refuses a system of `count` particles (set by `flags`) that would not fit in memory.
+fn check_memory(count: f64, flags: &str) -> anyhow::Result<()> {
+    let needed = count * BYTES_PER_PARTICLE_ESTIMATE as f64;
     if let Some(available) = available_memory()
-        && needed > available
+        && needed > available as f64
     {
+        let gib = |bytes: f64| {
+            let gib = bytes / (1u64 << 30) as f64;
+            if gib < 1e4 {
+                format!("{gib:.1}")
+            } else {
+                format!("{gib:.2e}")
+            }
+        };
         return Err(usage(format!(
-            "--n {n}: that many particles need about {:.1} GiB of memory but only {:.1} GiB is available",
-            needed as f64 / (1u64 << 30) as f64,
-            available as f64 / (1u64 << 30) as f64
+            "{flags}: {count:.4e} particles need about {} GiB of memory but only {} GiB is available",
+            gib(needed),
+            gib(available as f64)
         )));
     }
-    if n > crate::sim::cells::MAX_PARTICLES {
+    if count > crate::sim::cells::MAX_PARTICLES as f64 {
         return Err(usage(format!(
-            "--n {n} is too many; at most {} particles",
+            "{flags} gives {count:.4e} particles, too many; at most {}",
             crate::sim::cells::MAX_PARTICLES
         )));
     }
