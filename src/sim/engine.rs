@@ -159,6 +159,11 @@ const DENSITY_CELL_OCCUPANCY: f64 = 1.0;
 /// occupancy from about 0.16 to 0.55 does about as well; 0.3 lies in the middle.
 const ELASTIC_CELL_OCCUPANCY: f64 = 0.3;
 
+/// The lowest mean occupancy of a cell, whatever the rule: at most 16 cells per particle, so
+/// that the grid's memory is a bounded multiple of N in a box however dilute. It binds only
+/// below φ = 0.033 in 3D and 0.049 in 2D (the narrowest cells of an inelastic gas).
+const MIN_CELL_OCCUPANCY: f64 = 1.0 / 16.0;
+
 /// Two spheres closer than their contact distance by more than this fraction overlap (after a
 /// merge); below it the difference is round-off.
 const OVERLAP_TOLERANCE: f64 = 1e-12;
@@ -1509,11 +1514,12 @@ impl<const D: usize> Simulation<D> {
         // events per collision) and cells of a mean occupancy of [`ELASTIC_CELL_OCCUPANCY`] pay.
         // An inelastic gas clusters, and cells sized for its dilute mean slow its clustered state
         // (2D, e = 0.8, φ = 0.08, to t = 10⁴: cells of 1.7σ cost a fifth more per collision than
-        // cells of σ), so it keeps the narrowest. In 1D a neighbourhood is three cells, and with cells of side σ 3.3 of
-        // the 4.3 events per collision are crossings (φ = 0.3); cells of unit occupancy are
-        // faster there. Growing spheres get room to grow.
+        // cells of σ), so it keeps the narrowest down to [`MIN_CELL_OCCUPANCY`]. In 1D a
+        // neighbourhood is three cells, and with cells of side σ 3.3 of the 4.3 events per
+        // collision are crossings (φ = 0.3); cells of unit occupancy are faster there. Growing
+        // spheres get room to grow.
         let occupancy = match self.rule {
-            CollisionRule::Restitution { e, .. } if D > 1 && e < 1.0 => 0.0,
+            CollisionRule::Restitution { e, .. } if D > 1 && e < 1.0 => MIN_CELL_OCCUPANCY,
             CollisionRule::Restitution { .. } if D > 1 => ELASTIC_CELL_OCCUPANCY,
             _ => DENSITY_CELL_OCCUPANCY,
         };

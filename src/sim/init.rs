@@ -107,8 +107,11 @@ struct InsertionGrid<const D: usize> {
 
 impl<const D: usize> InsertionGrid<D> {
     fn new(box_len: f64, capacity: usize) -> Self {
-        // As in `Grid::new` with a minimum side of one diameter.
-        let fit = box_len.floor();
+        // As in `Grid::new` with a minimum side of one diameter, and at least one sphere in two
+        // cells at the end, so that a dilute box costs memory in proportion to its spheres. The
+        // spheres kept do not depend on the cells' size.
+        let room = (box_len.powi(D as i32) / (2 * capacity.max(1)) as f64).powf(1.0 / D as f64);
+        let fit = (box_len / room.max(1.0)).floor();
         let cells_per_side = if fit >= 3.0 { fit as usize } else { 1 };
         let cells = cells_per_side.pow(D as u32);
         let mut rows: Vec<[isize; D]> = (0..3usize.pow(D as u32 - 1))
