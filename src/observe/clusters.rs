@@ -45,6 +45,26 @@ pub struct ClusterStats {
     pub largest_mass: f64,
 }
 
+impl ClusterStats {
+    /// The statistics of the clusters whose masses are the non-zero entries of `masses`, in
+    /// the order of their first cells (each root's entry; the others are zero).
+    pub(super) fn of(masses: Vec<f64>) -> Self {
+        let masses: Vec<f64> = masses.into_iter().filter(|&m| m > 0.0).collect();
+        let mass_in_clusters: f64 = masses.iter().sum();
+        let count = masses.len();
+        Self {
+            count,
+            mean_mass: if count > 0 {
+                mass_in_clusters / count as f64
+            } else {
+                0.0
+            },
+            mass_in_clusters,
+            largest_mass: masses.iter().cloned().fold(0.0, f64::max),
+        }
+    }
+}
+
 /// Finds the clusters of `snapshot` by the recipe in the module documentation.
 pub fn find_clusters(snapshot: &Snapshot, phi_c: f64, target_cell: f64) -> ClusterStats {
     ClusterSearch::default().clusters(snapshot, target_cell, &[phi_c])[0]
@@ -62,11 +82,11 @@ const GAS: u32 = u32::MAX;
 
 /// The cluster grid of one cell size over one box, seen as planes along the last axis.
 #[derive(Clone, Copy, Debug)]
-struct Grid {
-    dim: usize,
+pub(super) struct Grid {
+    pub(super) dim: usize,
     /// Cells per side.
-    n: usize,
-    side: f64,
+    pub(super) n: usize,
+    pub(super) side: f64,
     inverse_side: f64,
     /// Axes within a plane: all but the last for d ≥ 2, the whole line in 1D.
     plane_axes: usize,
@@ -81,11 +101,7 @@ impl Grid {
     fn new(dim: usize, box_len: f64, target_cell: f64) -> Self {
         let n = ((box_len / target_cell).floor() as usize).max(1);
         let plane_axes = (dim - 1).max(1);
-        let plane_len = n.pow(plane_axes as u32);
-        assert!(
-            plane_len < GAS as usize,
-            "{plane_len} cells in a plane are more than a cluster grid indexes"
-        );
+        let plane_len = n.saturating_pow(plane_axes as u32);
         let side = box_len / n as f64;
         Self {
             dim,
@@ -98,6 +114,13 @@ impl Grid {
         }
     }
 
+    /// Whether the grid is swept plane by plane: unless its planes or its cells are so many
+    /// more than the particles that the dilute search's hash maps cost less.
+    fn streams(&self, particles: usize) -> bool {
+        let cells = self.plane_len as f64 * self.planes as f64;
+        self.plane_len <= 4 * particles + 65_536 && cells <= 1024.0 * particles as f64 + 1e6
+    }
+
     /// Rows of `n` cells along the first axis in a plane.
     fn rows(&self) -> usize {
         self.plane_len / self.n
@@ -105,7 +128,7 @@ impl Grid {
 
     /// The cell coordinate of `x` along one axis, periodically: `floor(x / side)` as the
     /// division rounds it.
-    fn coordinate(&self, x: f32) -> usize {
+    pub(super) fn coordinate(&self, x: f32) -> usize {
         // floor without the libm call: truncation, one lower for negative fractions.
         let floor = |q: f64| {
             let truncated = q as isize;
@@ -142,6 +165,16 @@ impl Grid {
             self.coordinate(p[self.dim - 1])
         };
         (plane, in_plane as u32)
+    }
+}
+
+/// One cell of [`box_filter_along`]: its value from the cells before, at and after it on a
+/// line of `n` cells.
+pub(super) fn combine_three(n: usize, prev: f32, here: f32, next: f32) -> f32 {
+    match n {
+        1 => 3.0 * here,
+        2 => 1.5 * (here + next),
+        _ => prev + here + next,
     }
 }
 
@@ -203,7 +236,7 @@ fn combine_blocks(
 }
 
 /// The largest f32 at most `x`: an f32 `v` exceeds it exactly when `v as f64 > x`.
-fn largest_f32_at_most(x: f64) -> f32 {
+pub(super) fn largest_f32_at_most(x: f64) -> f32 {
     let t = x as f32;
     if t as f64 > x { t.next_down() } else { t }
 }
@@ -361,19 +394,7 @@ impl Labels {
                 cluster_mass[self.parent[label as usize] as usize] += m as f64;
             }
         }
-        let masses: Vec<f64> = cluster_mass.into_iter().filter(|&m| m > 0.0).collect();
-        let mass_in_clusters: f64 = masses.iter().sum();
-        let count = masses.len();
-        ClusterStats {
-            count,
-            mean_mass: if count > 0 {
-                mass_in_clusters / count as f64
-            } else {
-                0.0
-            },
-            mass_in_clusters,
-            largest_mass: masses.iter().cloned().fold(0.0, f64::max),
-        }
+        ClusterStats::of(cluster_mass)
     }
 }
 
@@ -432,7 +453,7 @@ fn join_rows(parent: &mut [u32], [dense_a, dense_b]: [&[u64]; 2], [a, b]: [&[u32
     }
 }
 
-fn find(parent: &mut [u32], mut x: u32) -> u32 {
+pub(super) fn find(parent: &mut [u32], mut x: u32) -> u32 {
     while parent[x as usize] != x {
         let grandparent = parent[parent[x as usize] as usize];
         parent[x as usize] = grandparent;
@@ -441,7 +462,7 @@ fn find(parent: &mut [u32], mut x: u32) -> u32 {
     x
 }
 
-fn union(parent: &mut [u32], a: u32, b: u32) {
+pub(super) fn union(parent: &mut [u32], a: u32, b: u32) {
     let (ra, rb) = (find(parent, a), find(parent, b));
     if ra != rb {
         parent[ra.max(rb) as usize] = ra.min(rb);
@@ -524,6 +545,9 @@ impl ClusterSearch {
         mut phi_at_particles: Option<&mut Vec<f32>>,
     ) -> Vec<ClusterStats> {
         let grid = Grid::new(snapshot.dim, snapshot.box_len, target_cell);
+        if !grid.streams(snapshot.len()) {
+            return super::dilute::sweep(snapshot, &grid, thresholds, phi_at_particles);
+        }
         self.sort_into_planes(snapshot, &grid);
         for buffer in [
             &mut self.first,
@@ -870,39 +894,101 @@ mod tests {
         }
     }
 
+    /// Most of `particles` spheres of assorted sizes and masses in four blobs (one may cross
+    /// the boundary), the rest a gas.
+    fn blobs(dim: usize, box_len: f64, particles: usize, rng: &mut rand_pcg::Pcg64) -> Snapshot {
+        use rand::RngExt as _;
+        let mut s = Snapshot {
+            dim,
+            box_len,
+            ..Default::default()
+        };
+        let centres: Vec<[f32; 3]> = (0..4)
+            .map(|_| std::array::from_fn(|_| rng.random_range(0.0..box_len as f32)))
+            .collect();
+        for k in 0..particles {
+            let blob = centres[k % 4];
+            let in_blob = rng.random::<f64>() < 0.7;
+            s.positions.push(std::array::from_fn(|a| {
+                let x = if in_blob {
+                    blob[a] + rng.random_range(-1.2..1.2)
+                } else {
+                    rng.random_range(0.0..box_len as f32)
+                };
+                if a < dim {
+                    x.rem_euclid(box_len as f32)
+                } else {
+                    0.0
+                }
+            }));
+            s.diameters.push(rng.random_range(0.5..1.5));
+            s.masses.push(rng.random_range(0.5..2.0));
+            s.velocities.push([0.0; 3]);
+        }
+        s
+    }
+
     #[test]
-    fn the_search_agrees_with_the_recipe_followed_literally() {
-        use rand::{RngExt as _, SeedableRng as _};
-        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
-        for (dim, box_len, particles) in [(2, 24.0, 120), (3, 14.0, 240)] {
+    fn the_dilute_search_gives_the_sweeps_digits() {
+        use rand::SeedableRng as _;
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(12);
+        for (dim, box_len, particles) in [
+            (1, 300.0, 200),
+            (2, 24.0, 300),
+            (3, 14.0, 400),
+            (3, 7.3, 150),
+            (2, 2.5, 6),
+            (2, 1.6, 3),
+        ] {
+            let s = blobs(dim, box_len, particles, &mut rng);
+            for (thresholds, cell) in [
+                (&[0.2, 0.3, 0.15][..], 1.0),
+                (&[0.31][..], 0.5),
+                (&[0.21][..], 2.0),
+                (&[0.5][..], 1.3),
+            ] {
+                let grid = Grid::new(dim, box_len, cell);
+                assert!(grid.streams(s.len()), "{dim}D {box_len} {cell}");
+                let (mut phi_swept, mut phi_dilute) = (Vec::new(), Vec::new());
+                let swept =
+                    ClusterSearch::default().sweep(&s, cell, thresholds, Some(&mut phi_swept));
+                let dilute =
+                    super::super::dilute::sweep(&s, &grid, thresholds, Some(&mut phi_dilute));
+                assert_eq!(swept, dilute, "{dim}D {box_len} {cell}");
+                assert_eq!(phi_swept, phi_dilute, "{dim}D {box_len} {cell}");
+                assert!(swept.iter().any(|c| c.count > 0) || box_len < 3.0);
+            }
+        }
+    }
+
+    #[test]
+    fn a_dilute_box_is_searched_without_its_empty_cells() {
+        // Two pairs of touching spheres in a box of 10⁹ cells in 3D and 10¹⁰ in 1D.
+        for (dim, box_len) in [(3, 1000.0), (1, 1e10)] {
             let mut s = Snapshot {
                 dim,
                 box_len,
                 ..Default::default()
             };
-            // Most particles in four blobs (one may cross the boundary), the rest a gas.
-            let centres: Vec<[f32; 3]> = (0..4)
-                .map(|_| std::array::from_fn(|_| rng.random_range(0.0..box_len as f32)))
-                .collect();
-            for k in 0..particles {
-                let blob = centres[k % 4];
-                let in_blob = rng.random::<f64>() < 0.7;
-                s.positions.push(std::array::from_fn(|a| {
-                    let x = if in_blob {
-                        blob[a] + rng.random_range(-1.2..1.2)
-                    } else {
-                        rng.random_range(0.0..box_len as f32)
-                    };
-                    if a < dim {
-                        x.rem_euclid(box_len as f32)
-                    } else {
-                        0.0
-                    }
-                }));
-                s.diameters.push(rng.random_range(0.5..1.5));
-                s.masses.push(rng.random_range(0.5..2.0));
+            for x in [10.2f32, 10.9, 500.1, 500.8] {
+                s.positions.push([x, if dim == 3 { 7.5 } else { 0.0 }, 0.0]);
+                s.diameters.push(1.0);
+                s.masses.push(1.0);
                 s.velocities.push([0.0; 3]);
             }
+            assert!(!Grid::new(dim, box_len, 1.0).streams(s.len()));
+            let stats = find_clusters(&s, 0.01, 1.0);
+            assert_eq!(stats.count, 2, "{dim}D: {stats:?}");
+            assert_eq!(stats.mass_in_clusters, 4.0);
+        }
+    }
+
+    #[test]
+    fn the_search_agrees_with_the_recipe_followed_literally() {
+        use rand::SeedableRng as _;
+        let mut rng = rand_pcg::Pcg64::seed_from_u64(11);
+        for (dim, box_len, particles) in [(2, 24.0, 120), (3, 14.0, 240)] {
+            let s = blobs(dim, box_len, particles, &mut rng);
             for (phi_c, cell) in [(0.2, 1.0), (0.3, 0.5), (0.15, 2.0)] {
                 let fast = find_clusters(&s, phi_c, cell);
                 let literal = brute_force_clusters(&s, phi_c, cell);

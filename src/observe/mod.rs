@@ -1,6 +1,7 @@
 //! Observables computed from the state: the sampled time-series rows and clusters.
 
 pub mod clusters;
+mod dilute;
 mod observer;
 pub mod sensitivity;
 

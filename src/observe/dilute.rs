@@ -1,0 +1,149 @@
+//! The cluster search of a dilute box, where a sweep over every cell would cost far more than
+//! the particles: the same recipe (see [`super::clusters`]) over the cells that hold a particle
+//! and those within one block of them only, kept in hash maps. Every value is computed by the
+//! same operations in the same order as over the whole grid (an absent cell is an exact zero),
+//! so the results are those of the sweep to the last digit; it is slower per cell and serves
+//! only where the grid has far more cells than particles.
+
+use std::collections::HashMap;
+
+use super::clusters::{
+    ClusterStats, Grid, combine_three, find, largest_f32_at_most, union, unit_diameter_volume,
+};
+use crate::snapshot::Snapshot;
+
+/// A cell's coordinates along the three axes (0 on the unused ones).
+type Cell = [u64; 3];
+
+/// One field over a set of cells: each cell's value.
+struct Field {
+    index: HashMap<Cell, usize>,
+    cells: Vec<Cell>,
+    values: Vec<f32>,
+}
+
+impl Field {
+    fn new() -> Self {
+        Self {
+            index: HashMap::new(),
+            cells: Vec::new(),
+            values: Vec::new(),
+        }
+    }
+
+    /// The slot of `cell`, made (at zero) if missing.
+    fn slot(&mut self, cell: Cell) -> usize {
+        *self.index.entry(cell).or_insert_with(|| {
+            self.cells.push(cell);
+            self.values.push(0.0);
+            self.cells.len() - 1
+        })
+    }
+
+    fn value(&self, cell: &Cell) -> f32 {
+        self.index.get(cell).map_or(0.0, |&i| self.values[i])
+    }
+}
+
+/// `cell` moved `step` (−1 or +1) along `axis`, periodically on `n` cells.
+fn step(mut cell: Cell, axis: usize, step: i64, n: usize) -> Cell {
+    cell[axis] = (cell[axis] as i64 + step).rem_euclid(n as i64) as u64;
+    cell
+}
+
+/// The clusters of `snapshot` on `grid` for each threshold and, if asked for, φ at every
+/// particle: the recipe computed over the occupied cells and their blocks.
+pub(super) fn sweep(
+    snapshot: &Snapshot,
+    grid: &Grid,
+    thresholds: &[f64],
+    phi_at_particles: Option<&mut Vec<f32>>,
+) -> Vec<ClusterStats> {
+    let (dim, n) = (grid.dim, grid.n);
+    let unit = (unit_diameter_volume(dim) / (3.0 * grid.side).powi(dim as i32)) as f32;
+    // The volume in each occupied cell, added in the snapshot's order.
+    let mut field = Field::new();
+    let mut particle_cell = Vec::with_capacity(snapshot.len());
+    let mut last = (f32::NAN, 0.0);
+    for (p, &sigma) in snapshot.positions.iter().zip(&snapshot.diameters) {
+        let cell: Cell = std::array::from_fn(|axis| {
+            if axis < dim {
+                grid.coordinate(p[axis]) as u64
+            } else {
+                0
+            }
+        });
+        particle_cell.push(cell);
+        if sigma != last.0 {
+            last = (sigma, unit * sigma.powi(dim as i32));
+        }
+        let slot = field.slot(cell);
+        field.values[slot] += last.1;
+    }
+    // The box filter along each axis in turn, over the cells the previous field reaches.
+    for axis in 0..dim {
+        let mut filtered = Field::new();
+        for &cell in &field.cells {
+            for s in [-1, 0, 1] {
+                filtered.slot(step(cell, axis, s, n));
+            }
+        }
+        for k in 0..filtered.cells.len() {
+            let cell = filtered.cells[k];
+            let [prev, here, next] = [-1, 0, 1].map(|s| field.value(&step(cell, axis, s, n)));
+            filtered.values[k] = combine_three(n, prev, here, next);
+        }
+        field = filtered;
+    }
+    if let Some(out) = phi_at_particles {
+        out.clear();
+        out.extend(particle_cell.iter().map(|cell| field.value(cell)));
+    }
+    thresholds
+        .iter()
+        .map(|&threshold| clusters_above(&field, &particle_cell, &snapshot.masses, grid, threshold))
+        .collect()
+}
+
+/// The clusters of the cells of `phi` above `threshold`, joined face to face periodically,
+/// with the masses of the particles in them summed in the snapshot's order and the clusters
+/// taken in the order of their first cell (the last axis slowest), as the sweep takes them.
+fn clusters_above(
+    phi: &Field,
+    particle_cell: &[Cell],
+    masses: &[f32],
+    grid: &Grid,
+    threshold: f64,
+) -> ClusterStats {
+    let below = largest_f32_at_most(threshold);
+    let mut dense: HashMap<Cell, u32> = HashMap::new();
+    let mut cells: Vec<Cell> = Vec::new();
+    for (cell, &v) in phi.cells.iter().zip(&phi.values) {
+        if v > below {
+            dense.insert(*cell, cells.len() as u32);
+            cells.push(*cell);
+        }
+    }
+    // Labels in the order of the cells' place in the grid, so that a root (the smallest label
+    // of its cluster) is the cluster's first cell.
+    let order = |c: &Cell| (c[2], c[1], c[0]);
+    cells.sort_by_key(order);
+    for (label, cell) in cells.iter().enumerate() {
+        dense.insert(*cell, label as u32);
+    }
+    let mut parent: Vec<u32> = (0..cells.len() as u32).collect();
+    for (label, &cell) in cells.iter().enumerate() {
+        for axis in 0..grid.dim {
+            if let Some(&other) = dense.get(&step(cell, axis, 1, grid.n)) {
+                union(&mut parent, label as u32, other);
+            }
+        }
+    }
+    let mut cluster_mass = vec![0.0f64; cells.len()];
+    for (cell, &m) in particle_cell.iter().zip(masses) {
+        if let Some(&label) = dense.get(cell) {
+            cluster_mass[find(&mut parent, label) as usize] += m as f64;
+        }
+    }
+    ClusterStats::of(cluster_mass)
+}
