@@ -9,7 +9,7 @@ use std::time::{Duration, Instant};
 
 /// A 2D granular gas that runs for a second or more: long enough to be stopped part way.
 pub const LONG_GGM: &[&str] = &[
-    "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "20000", "--e", "0.8", "--t-end", "100",
+    "--model", "ggm", "--dim", "2", "--phi", "0.3", "--n", "50000", "--e", "0.8", "--t-end", "1000",
 ];
 
 /// The `clump` binary built for these tests, as a command to add arguments to.
