@@ -155,7 +155,12 @@ const BYTES_PER_PARTICLE_ESTIMATE: u64 = 400;
 
 /// Refuses a system of `count` particles (set by `flags`) that would not fit in memory.
 fn check_memory(count: f64, flags: &str) -> anyhow::Result<()> {
-    let needed = count * BYTES_PER_PARTICLE_ESTIMATE as f64;
+    check_memory_with(count, flags, 0.0)
+}
+
+/// [`check_memory`] with `extra` bytes per particle beyond the engine's.
+pub(crate) fn check_memory_with(count: f64, flags: &str, extra: f64) -> anyhow::Result<()> {
+    let needed = count * (BYTES_PER_PARTICLE_ESTIMATE as f64 + extra);
     if let Some(available) = available_memory()
         && needed > available as f64
     {

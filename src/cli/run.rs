@@ -13,7 +13,9 @@ use super::render::{SnapshotWriter, parse_time};
 use super::{ClusterArgs, ModelArgs, usage};
 use crate::io::preset::Preset;
 use crate::io::{TimeseriesWriter, checkpoint, write_json_atomically};
-use crate::observe::sensitivity::{CLUSTERS_FILE, ClusterRow, ClustersWriter};
+use crate::observe::sensitivity::{
+    CLUSTERS_FILE, ClusterRow, ClustersWriter, search_bytes_per_particle,
+};
 use crate::observe::{ClusterDefinition, Observation, Observer, Row, log_schedule};
 use crate::sim::{AnySimulation, Counters, Model, SimConfig, SimError};
 
@@ -210,6 +212,15 @@ impl RunArgs {
             )));
         }
         let clusters = self.clusters.definition(sim.dim)?;
+        if sim.model == Model::Ggm {
+            let search = search_bytes_per_particle(sim.dim, sim.box_len, sim.n, &clusters);
+            let phi = self.model.phi.unwrap_or(sim.phi);
+            let flags = match (self.model.n, self.model.box_len) {
+                (None, Some(l)) => format!("--box {l} at --phi {phi}"),
+                _ => format!("--n {} at --phi {phi}", sim.n),
+            };
+            super::check_memory_with(sim.n as f64, &flags, search)?;
+        }
         let mut snapshots = self.snapshots.clone();
         snapshots.sort_by(f64::total_cmp);
         snapshots.dedup();

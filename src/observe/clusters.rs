@@ -91,14 +91,14 @@ pub(super) struct Grid {
     /// Axes within a plane: all but the last for d ≥ 2, the whole line in 1D.
     plane_axes: usize,
     /// Cells in a plane.
-    plane_len: usize,
+    pub(super) plane_len: usize,
     /// Planes: `n` for d ≥ 2, one in 1D.
     planes: usize,
 }
 
 impl Grid {
     /// `target_cell` is the smallest allowed cell side; the actual side divides the box evenly.
-    fn new(dim: usize, box_len: f64, target_cell: f64) -> Self {
+    pub(super) fn new(dim: usize, box_len: f64, target_cell: f64) -> Self {
         let n = ((box_len / target_cell).floor() as usize).max(1);
         let plane_axes = (dim - 1).max(1);
         let plane_len = n.saturating_pow(plane_axes as u32);
@@ -116,7 +116,7 @@ impl Grid {
 
     /// Whether the grid is swept plane by plane: unless its planes or its cells are so many
     /// more than the particles that the dilute search's hash maps cost less.
-    fn streams(&self, particles: usize) -> bool {
+    pub(super) fn streams(&self, particles: usize) -> bool {
         let cells = self.plane_len as f64 * self.planes as f64;
         self.plane_len <= 4 * particles + 65_536 && cells <= 1024.0 * particles as f64 + 1e6
     }
@@ -489,6 +489,8 @@ pub struct ClusterSearch {
     zeros: Vec<f32>,
     phi: Vec<f32>,
     labels: Vec<Labels>,
+    /// The most the dilute search's maps have held, which it frees after each search.
+    dilute_bytes: usize,
 }
 
 impl ClusterSearch {
@@ -518,6 +520,7 @@ impl ClusterSearch {
             .sum::<usize>();
         planes
             + labels
+            + self.dilute_bytes
             + (self.located.capacity() * 8
                 + (self.plane_start.capacity()
                     + self.order.capacity()
@@ -546,7 +549,10 @@ impl ClusterSearch {
     ) -> Vec<ClusterStats> {
         let grid = Grid::new(snapshot.dim, snapshot.box_len, target_cell);
         if !grid.streams(snapshot.len()) {
-            return super::dilute::sweep(snapshot, &grid, thresholds, phi_at_particles);
+            let (stats, bytes) =
+                super::dilute::sweep(snapshot, &grid, thresholds, phi_at_particles);
+            self.dilute_bytes = self.dilute_bytes.max(bytes);
+            return stats;
         }
         self.sort_into_planes(snapshot, &grid);
         for buffer in [
@@ -952,7 +958,7 @@ mod tests {
                 let (mut phi_swept, mut phi_dilute) = (Vec::new(), Vec::new());
                 let swept =
                     ClusterSearch::default().sweep(&s, cell, thresholds, Some(&mut phi_swept));
-                let dilute =
+                let (dilute, _) =
                     super::super::dilute::sweep(&s, &grid, thresholds, Some(&mut phi_dilute));
                 assert_eq!(swept, dilute, "{dim}D {box_len} {cell}");
                 assert_eq!(phi_swept, phi_dilute, "{dim}D {box_len} {cell}");

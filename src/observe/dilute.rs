@@ -15,34 +15,12 @@ use crate::snapshot::Snapshot;
 /// A cell's coordinates along the three axes (0 on the unused ones).
 type Cell = [u64; 3];
 
-/// One field over a set of cells: each cell's value.
-struct Field {
-    index: HashMap<Cell, usize>,
-    cells: Vec<Cell>,
-    values: Vec<f32>,
-}
+/// One field over a set of cells: each cell's value (absent cells are zero). One map of
+/// cells to values, the leanest form of the up to 27 cells per particle the last axis reaches.
+type Field = HashMap<Cell, f32>;
 
-impl Field {
-    fn new() -> Self {
-        Self {
-            index: HashMap::new(),
-            cells: Vec::new(),
-            values: Vec::new(),
-        }
-    }
-
-    /// The slot of `cell`, made (at zero) if missing.
-    fn slot(&mut self, cell: Cell) -> usize {
-        *self.index.entry(cell).or_insert_with(|| {
-            self.cells.push(cell);
-            self.values.push(0.0);
-            self.cells.len() - 1
-        })
-    }
-
-    fn value(&self, cell: &Cell) -> f32 {
-        self.index.get(cell).map_or(0.0, |&i| self.values[i])
-    }
+fn value(field: &Field, cell: &Cell) -> f32 {
+    field.get(cell).copied().unwrap_or(0.0)
 }
 
 /// `cell` moved `step` (−1 or +1) along `axis`, periodically on `n` cells.
@@ -51,14 +29,20 @@ fn step(mut cell: Cell, axis: usize, step: i64, n: usize) -> Cell {
     cell
 }
 
+/// Bytes a field's map holds: its entries and a control byte each.
+fn field_bytes(field: &Field) -> usize {
+    field.capacity() * (std::mem::size_of::<(Cell, f32)>() + 1)
+}
+
 /// The clusters of `snapshot` on `grid` for each threshold and, if asked for, φ at every
-/// particle: the recipe computed over the occupied cells and their blocks.
+/// particle: the recipe computed over the occupied cells and their blocks. Also the bytes its
+/// maps held at their most.
 pub(super) fn sweep(
     snapshot: &Snapshot,
     grid: &Grid,
     thresholds: &[f64],
     phi_at_particles: Option<&mut Vec<f32>>,
-) -> Vec<ClusterStats> {
+) -> (Vec<ClusterStats>, usize) {
     let (dim, n) = (grid.dim, grid.n);
     let unit = (unit_diameter_volume(dim) / (3.0 * grid.side).powi(dim as i32)) as f32;
     // The volume in each occupied cell, added in the snapshot's order.
@@ -77,32 +61,35 @@ pub(super) fn sweep(
         if sigma != last.0 {
             last = (sigma, unit * sigma.powi(dim as i32));
         }
-        let slot = field.slot(cell);
-        field.values[slot] += last.1;
+        *field.entry(cell).or_insert(0.0) += last.1;
     }
+    let mut peak = particle_cell.capacity() * std::mem::size_of::<Cell>() + field_bytes(&field);
     // The box filter along each axis in turn, over the cells the previous field reaches.
     for axis in 0..dim {
-        let mut filtered = Field::new();
-        for &cell in &field.cells {
+        let mut filtered = Field::with_capacity(3 * field.len());
+        for &cell in field.keys() {
             for s in [-1, 0, 1] {
-                filtered.slot(step(cell, axis, s, n));
+                filtered
+                    .entry(step(cell, axis, s, n))
+                    .or_insert_with_key(|c| {
+                        let [prev, here, next] =
+                            [-1, 0, 1].map(|s| value(&field, &step(*c, axis, s, n)));
+                        combine_three(n, prev, here, next)
+                    });
             }
         }
-        for k in 0..filtered.cells.len() {
-            let cell = filtered.cells[k];
-            let [prev, here, next] = [-1, 0, 1].map(|s| field.value(&step(cell, axis, s, n)));
-            filtered.values[k] = combine_three(n, prev, here, next);
-        }
+        peak = peak.max(field_bytes(&field) + field_bytes(&filtered));
         field = filtered;
     }
     if let Some(out) = phi_at_particles {
         out.clear();
-        out.extend(particle_cell.iter().map(|cell| field.value(cell)));
+        out.extend(particle_cell.iter().map(|cell| value(&field, cell)));
     }
-    thresholds
+    let stats = thresholds
         .iter()
         .map(|&threshold| clusters_above(&field, &particle_cell, &snapshot.masses, grid, threshold))
-        .collect()
+        .collect();
+    (stats, peak)
 }
 
 /// The clusters of the cells of `phi` above `threshold`, joined face to face periodically,
@@ -116,14 +103,12 @@ fn clusters_above(
     threshold: f64,
 ) -> ClusterStats {
     let below = largest_f32_at_most(threshold);
-    let mut dense: HashMap<Cell, u32> = HashMap::new();
-    let mut cells: Vec<Cell> = Vec::new();
-    for (cell, &v) in phi.cells.iter().zip(&phi.values) {
-        if v > below {
-            dense.insert(*cell, cells.len() as u32);
-            cells.push(*cell);
-        }
-    }
+    let mut cells: Vec<Cell> = phi
+        .iter()
+        .filter(|&(_, &v)| v > below)
+        .map(|(cell, _)| *cell)
+        .collect();
+    let mut dense: HashMap<Cell, u32> = HashMap::with_capacity(cells.len());
     // Labels in the order of the cells' place in the grid, so that a root (the smallest label
     // of its cluster) is the cluster's first cell.
     let order = |c: &Cell| (c[2], c[1], c[0]);

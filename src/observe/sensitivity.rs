@@ -73,6 +73,33 @@ impl ClusterRow {
     }
 }
 
+/// A bound on the bytes per particle that a run's observer holds for the cluster search of
+/// `n` particles in a box of side `box_len` (two searches, one on each thread): some tens of
+/// bytes where the grids are swept, over a kilobyte where one of them is so dilute that its
+/// occupied cells and their blocks are kept in maps.
+pub fn search_bytes_per_particle(
+    dim: usize,
+    box_len: f64,
+    n: usize,
+    base: &ClusterDefinition,
+) -> f64 {
+    let per_search = VARIANTS
+        .iter()
+        .map(|&(_, _, cell_factor)| {
+            let grid = super::clusters::Grid::new(dim, box_len, base.cell * cell_factor);
+            if grid.streams(n) {
+                // Particle order and labels, and about twenty planes.
+                40.0 + 80.0 * grid.plane_len as f64 / n.max(1) as f64
+            } else {
+                // Up to 27 cells per particle in the last map and 9 in the one before, at 33
+                // bytes an entry in maps up to twice as large as their content.
+                36.0 * 64.0
+            }
+        })
+        .fold(0.0, f64::max);
+    2.0 * per_search
+}
+
 /// `clusters.csv`, written and resumed like `timeseries.csv`.
 pub type ClustersWriter = crate::io::CsvLog<ClusterRow>;
 
