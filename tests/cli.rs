@@ -223,6 +223,21 @@ fn bad_input_is_refused_with_a_clear_message() {
             ]),
             "--box 1000000000 at --phi 0.1: 1.9099e26 particles",
         ),
+        (
+            base(&[
+                "--model",
+                "ggm",
+                "--dim",
+                "3",
+                "--phi",
+                "0.2",
+                "--n",
+                "100",
+                "--cluster-cell",
+                "1e-300",
+            ]),
+            "--cluster-cell",
+        ),
         // Too few spheres for any arrangement at the highest packing fraction.
         (
             base(&["--model", "ggm", "--dim", "2", "--phi", "0.7", "--n", "13"]),

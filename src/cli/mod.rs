@@ -216,9 +216,11 @@ impl ClusterArgs {
             }
             def.phi_c = phi_c;
         }
-        if !(self.cluster_cell > 0.0 && self.cluster_cell.is_finite()) {
+        // A cell far below a diameter holds no meaning the recipe can give, and a grid of such
+        // cells would number more than an index holds.
+        if !(self.cluster_cell >= 0.01 && self.cluster_cell.is_finite()) {
             return Err(usage(format!(
-                "--cluster-cell {} must be a finite positive length",
+                "--cluster-cell {} must be a finite length of at least 0.01 diameters",
                 self.cluster_cell
             )));
         }
