@@ -24,7 +24,7 @@ use super::capture::{
     EXPORT_FORMAT, export_png, finish_readback, offscreen_texture, record_readback,
 };
 use super::ui::{Action, Panels, SceneImage};
-use super::worker::Worker;
+use super::worker::{RunState, Worker};
 use crate::render::{ColorScale, RenderError, Renderer, texture_2d};
 
 /// Frame rate cap of the interactive window: more would only take CPU from the simulation.
@@ -51,6 +51,10 @@ pub struct Outcome {
     pub scene_rect: Option<[f32; 4]>,
     pub plots_rect: Option<[f32; 4]>,
     pub collision_rate: f64,
+    /// The simulated time of the last frame, and whether the run went on, was paused or was
+    /// stopped (with the reason).
+    pub time: f64,
+    pub state: Option<RunState>,
 }
 
 /// Opens the window and runs until it is closed (or the frames asked for are done).
@@ -213,6 +217,8 @@ impl App {
             scene_rect: self.panels.scene_rect.map(px),
             plots_rect: self.panels.plots_rect.map(px),
             collision_rate: frame.map_or(0.0, |f| f.collision_rate),
+            time: frame.map_or(0.0, |f| f.measurements.time),
+            state: frame.map(|f| f.state.clone()),
         }
     }
 

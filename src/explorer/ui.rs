@@ -670,10 +670,16 @@ impl Panels {
                     .scheduled()
                     .first()
                     .map_or(1.0, |r0| m.kinetic_energy / r0.kinetic_energy);
+                // A rate only while the system moves (running, or stepping while paused).
+                let pace = match &f.state {
+                    RunState::Stopped(_) => format!("{:>20}", "stopped"),
+                    RunState::Paused if f.collision_rate == 0.0 => format!("{:>20}", "paused"),
+                    _ => format!("{:>9.3e} collisions/s", f.collision_rate),
+                };
                 ui.monospace(format!(
                     "t = {:<11.5}  collisions = {:<11}  N = {:<8}  E/E0 = {energy:<9.3e}  \
-                     {:>9.3e} collisions/s  {:>5.1} fps",
-                    m.time, m.collisions, m.n_particles, f.collision_rate, self.fps
+                     {pace}  {:>5.1} fps",
+                    m.time, m.collisions, m.n_particles, self.fps
                 ));
             }
             if let Some(reason) = &self.stopped {
