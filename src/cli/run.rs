@@ -12,10 +12,8 @@ use serde::{Deserialize, Serialize};
 use super::render::{SnapshotWriter, parse_time};
 use super::{ClusterArgs, ModelArgs, usage};
 use crate::io::preset::Preset;
-use crate::io::{TimeseriesWriter, checkpoint, write_json_atomically};
-use crate::observe::sensitivity::{
-    CLUSTERS_FILE, ClusterRow, ClustersWriter, search_bytes_per_particle,
-};
+use crate::io::{ClustersWriter, TimeseriesWriter, checkpoint, write_json_atomically};
+use crate::observe::sensitivity::{CLUSTERS_FILE, ClusterRow, search_bytes_per_particle};
 use crate::observe::{ClusterDefinition, Observation, Observer, Row, log_schedule};
 use crate::sim::{AnySimulation, Counters, Model, SimConfig, SimError};
 

@@ -11,6 +11,7 @@ use std::marker::PhantomData;
 use std::path::{Path, PathBuf};
 
 use crate::observe::Row;
+use crate::observe::sensitivity::ClusterRow;
 
 /// Writes a CSV file row by row, flushing each so that a crash loses nothing written, and a
 /// checkpoint can record its length for a resumed run to continue it exactly.
@@ -21,6 +22,9 @@ pub struct CsvLog<R> {
 
 /// `timeseries.csv`.
 pub type TimeseriesWriter = CsvLog<Row>;
+
+/// `clusters.csv`, written and resumed like `timeseries.csv`.
+pub type ClustersWriter = CsvLog<ClusterRow>;
 
 impl<R: serde::Serialize> CsvLog<R> {
     pub fn create(path: &Path) -> std::io::Result<Self> {

@@ -7,7 +7,7 @@
 
 use std::collections::HashMap;
 
-use super::clusters::{
+use super::grid::{
     ClusterStats, Grid, combine_three, find, largest_f32_at_most, union, unit_diameter_volume,
 };
 use crate::snapshot::Snapshot;

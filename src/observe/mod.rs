@@ -2,6 +2,7 @@
 
 pub mod clusters;
 mod dilute;
+mod grid;
 mod observer;
 pub mod sensitivity;
 

@@ -86,7 +86,7 @@ pub fn search_bytes_per_particle(
     let per_search = VARIANTS
         .iter()
         .map(|&(_, _, cell_factor)| {
-            let grid = super::clusters::Grid::new(dim, box_len, base.cell * cell_factor);
+            let grid = super::grid::Grid::new(dim, box_len, base.cell * cell_factor);
             if grid.streams(n) {
                 // Particle order and labels, and about twenty planes.
                 40.0 + 80.0 * grid.plane_len as f64 / n.max(1) as f64
@@ -99,9 +99,6 @@ pub fn search_bytes_per_particle(
         .fold(0.0, f64::max);
     2.0 * per_search
 }
-
-/// `clusters.csv`, written and resumed like `timeseries.csv`.
-pub type ClustersWriter = crate::io::CsvLog<ClusterRow>;
 
 #[cfg(test)]
 mod tests {

@@ -5,8 +5,6 @@ use std::str::FromStr;
 
 use super::collide::{CollapseGuard, CollisionRule};
 
-pub use crate::observe::clusters::unit_diameter_volume;
-
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Model {
@@ -54,6 +52,15 @@ impl FromStr for VelocityDistribution {
 pub enum SystemSize {
     Particles(usize),
     BoxSide(f64),
+}
+
+/// Volume of a sphere of unit diameter in `dim` dimensions: 1, π/4, π/6.
+pub fn unit_diameter_volume(dim: usize) -> f64 {
+    match dim {
+        1 => 1.0,
+        2 => std::f64::consts::PI / 4.0,
+        _ => std::f64::consts::PI / 6.0,
+    }
 }
 
 /// Highest packing fraction the initialisation reaches in each dimension: random gaps in 1D, and

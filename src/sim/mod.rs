@@ -11,7 +11,9 @@ mod serde_arrays;
 pub mod vector;
 
 pub use collide::{CollapseGuard, CollisionRule};
-pub use config::{ConfigError, Model, SimConfig, SystemSize, VelocityDistribution};
+pub use config::{
+    ConfigError, Model, SimConfig, SystemSize, VelocityDistribution, unit_diameter_volume,
+};
 pub use engine::{Counters, Particle, SimError, Simulation};
 
 use crate::snapshot::Snapshot;
