@@ -238,6 +238,13 @@ fn bad_input_is_refused_with_a_clear_message() {
             ]),
             "--cluster-cell",
         ),
+        // One run would fit in memory, several at once would not (these machines have 24 GB).
+        (
+            base(&[
+                "--model", "bam", "--dim", "3", "--phi", "0.1", "--n", "40000000", "--runs", "4",
+            ]),
+            "--runs 4 (",
+        ),
         // Too few spheres for any arrangement at the highest packing fraction.
         (
             base(&["--model", "ggm", "--dim", "2", "--phi", "0.7", "--n", "13"]),

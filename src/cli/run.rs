@@ -210,14 +210,24 @@ impl RunArgs {
             )));
         }
         let clusters = self.clusters.definition(sim.dim)?;
-        if sim.model == Model::Ggm {
-            let search = search_bytes_per_particle(sim.dim, sim.box_len, sim.n, &clusters);
+        // What one run's cluster search holds, times the runs of an ensemble that run at once.
+        let search = match sim.model {
+            Model::Ggm => search_bytes_per_particle(sim.dim, sim.box_len, sim.n, &clusters),
+            Model::Bam => 0.0,
+        };
+        let at_once = self
+            .runs
+            .map_or(1, |k| k.min(rayon::current_num_threads() as u64));
+        if search > 0.0 || at_once > 1 {
             let phi = self.model.phi.unwrap_or(sim.phi);
-            let flags = match (self.model.n, self.model.box_len) {
+            let mut flags = match (self.model.n, self.model.box_len) {
                 (None, Some(l)) => format!("--box {l} at --phi {phi}"),
                 _ => format!("--n {} at --phi {phi}", sim.n),
             };
-            super::check_memory_with(sim.n as f64, &flags, search)?;
+            if let Some(runs) = self.runs.filter(|_| at_once > 1) {
+                flags += &format!(" with --runs {runs} ({at_once} at once)");
+            }
+            super::check_memory_with(sim.n as f64 * at_once as f64, &flags, search)?;
         }
         let mut snapshots = self.snapshots.clone();
         snapshots.sort_by(f64::total_cmp);
