@@ -69,7 +69,7 @@ impl Grid {
     /// more than the particles that the dilute search's hash maps cost less.
     pub(super) fn streams(&self, particles: usize) -> bool {
         let cells = self.plane_len as f64 * self.planes as f64;
-        self.plane_len <= 4 * particles + 65_536 && cells <= 1024.0 * particles as f64 + 1e6
+        self.plane_len <= 8 * particles + 65_536 && cells <= 1024.0 * particles as f64 + 1e6
     }
 
     /// Rows of `n` cells along the first axis in a plane.
