@@ -124,22 +124,16 @@ mod tests {
         let own = find_clusters(&s, base.phi_c, base.cell);
         let (stats, row) = ClusterRow::measure(&mut ClusterSearch::default(), &s, &base);
         assert_eq!(stats, own);
-        assert_eq!(row.mean_mass, own.mean_mass);
-        assert_eq!(
+        let columns = [
+            row.mean_mass,
             row.phi_c_low,
-            find_clusters(&s, 0.8 * base.phi_c, base.cell).mean_mass
-        );
-        assert_eq!(
-            row.cell_half,
-            find_clusters(&s, base.phi_c, 0.5 * base.cell).mean_mass
-        );
-        assert_eq!(
             row.phi_c_high,
-            find_clusters(&s, 1.2 * base.phi_c, base.cell).mean_mass
-        );
-        assert_eq!(
+            row.cell_half,
             row.cell_double,
-            find_clusters(&s, base.phi_c, 2.0 * base.cell).mean_mass
-        );
+        ];
+        for (value, (name, phi_factor, cell_factor)) in columns.into_iter().zip(VARIANTS) {
+            let alone = find_clusters(&s, phi_factor * base.phi_c, cell_factor * base.cell);
+            assert_eq!(value, alone.mean_mass, "{name}");
+        }
     }
 }
