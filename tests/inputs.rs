@@ -1,6 +1,8 @@
-//! The input space of `clump run`, drawn at random: every draw either runs or is refused with
-//! exit status 2 and one sentence, never a panic, an abort or more memory than the run's own
-//! estimate (the engine's bytes per particle plus what its cluster search holds).
+//! The input spaces of `clump run` and `clump render`, drawn at random: every draw either runs
+//! or is refused with exit status 2 and one sentence, never a panic or an abort. A run's address
+//! space is limited to its own memory estimate (the engine's bytes per particle plus what its
+//! cluster search holds) and a fixed allowance for the program, its threads and libraries, so
+//! that allocating beyond the estimate aborts it and fails the test.
 
 mod common;
 
@@ -17,8 +19,9 @@ use common::{command, scratch};
 /// What the memory check allows a particle, as `clump run` estimates it.
 const ENGINE_BYTES_PER_PARTICLE: f64 = 400.0;
 
-/// The resident memory of a process that does nothing yet: the binary and its libraries.
-const BASE_BYTES: f64 = 96.0 * (1 << 20) as f64;
+/// The address space of a process that does nothing yet: the binary, its libraries, and the
+/// stacks and allocator arenas of its threads.
+const BASE_BYTES: f64 = 1024.0 * (1 << 20) as f64;
 
 /// One draw of `clump run`'s flags.
 #[derive(Debug, Clone)]
@@ -164,18 +167,34 @@ impl Draw {
     }
 }
 
-/// Runs `clump ARGS`; its exit status, standard error and peak resident bytes.
-#[expect(
-    clippy::zombie_processes,
-    reason = "wait4 reaps the child, which is how its own peak memory is read"
-)]
-fn run_measured(args: &[String]) -> (i32, String, f64) {
-    let mut child = command()
+/// Runs `clump ARGS` with at most `limit` bytes of address space; its exit status (128 plus
+/// the signal if one ended it) and its standard error.
+fn run_limited(args: &[String], limit: Option<f64>) -> (i32, String) {
+    use std::os::unix::process::{CommandExt as _, ExitStatusExt as _};
+    let mut command = command();
+    command
         .args(args)
         .stdout(Stdio::null())
-        .stderr(Stdio::piped())
-        .spawn()
-        .expect("clump starts");
+        .stderr(Stdio::piped());
+    if let Some(limit) = limit {
+        let bytes = limit as libc::rlim_t;
+        // SAFETY: between fork and exec the child only calls setrlimit, which is async-signal
+        // safe, on a value of its own.
+        unsafe {
+            command.pre_exec(move || {
+                let rlimit = libc::rlimit {
+                    rlim_cur: bytes,
+                    rlim_max: bytes,
+                };
+                if libc::setrlimit(libc::RLIMIT_AS, &rlimit) == 0 {
+                    Ok(())
+                } else {
+                    Err(std::io::Error::last_os_error())
+                }
+            });
+        }
+    }
+    let mut child = command.spawn().expect("clump starts");
     let mut stderr = String::new();
     child
         .stderr
@@ -183,18 +202,19 @@ fn run_measured(args: &[String]) -> (i32, String, f64) {
         .unwrap()
         .read_to_string(&mut stderr)
         .unwrap();
-    let mut status = 0;
-    // SAFETY: an all-zero rusage is a valid value for wait4 to fill in.
-    let mut usage: libc::rusage = unsafe { std::mem::zeroed() };
-    // SAFETY: the child is ours and not yet reaped; wait4 reaps it and fills `usage`.
-    let pid = unsafe { libc::wait4(child.id() as i32, &mut status, 0, &mut usage) };
-    assert_eq!(pid, child.id() as i32, "wait4 failed");
-    let code = if libc::WIFEXITED(status) {
-        libc::WEXITSTATUS(status)
-    } else {
-        128 + libc::WTERMSIG(status)
-    };
-    (code, stderr, usage.ru_maxrss as f64 * 1024.0)
+    let status = child.wait().unwrap();
+    let code = status
+        .code()
+        .unwrap_or_else(|| 128 + status.signal().unwrap_or(0));
+    (code, stderr)
+}
+
+/// Whether `stderr` is a refusal in one sentence: a first line `error: …`, and after it at most
+/// the argument parser's hint.
+fn one_sentence(stderr: &str) -> bool {
+    let mut lines = stderr.lines().filter(|l| !l.trim().is_empty());
+    lines.next().is_some_and(|l| l.starts_with("error: "))
+        && lines.all(|l| l.starts_with("For more information") || l.starts_with("Usage: "))
 }
 
 proptest! {
@@ -204,23 +224,155 @@ proptest! {
     fn every_draw_runs_or_is_refused_in_one_sentence(d in draw()) {
         let out = scratch("draw");
         let args = d.args(&out);
-        let (code, stderr, peak) = run_measured(&args);
+        let (code, stderr) = run_limited(&args, Some(d.allowed_bytes()));
         prop_assert!(code == 0 || code == 2, "exit {code} for {args:?}: {stderr}");
         if code == 2 {
-            let lines: Vec<&str> = stderr.lines().collect();
-            prop_assert!(
-                lines.len() == 1 && lines[0].starts_with("error: "),
-                "not one sentence for {args:?}: {stderr}"
-            );
+            prop_assert!(one_sentence(&stderr), "not one sentence for {args:?}: {stderr}");
         } else {
             prop_assert!(out.join("summary.json").is_file(), "no summary for {args:?}");
         }
-        let allowed = d.allowed_bytes();
-        prop_assert!(
-            peak <= allowed,
-            "{args:?} took {:.1} MB, more than the {:.1} MB estimated",
-            peak / 1e6,
-            allowed / 1e6
-        );
+    }
+}
+
+/// One draw of `clump render`'s flags: a small system drawn at one or two times, with any
+/// view, colouring and size, valid or not.
+#[derive(Debug, Clone)]
+struct RenderDraw {
+    model: &'static str,
+    dim: usize,
+    phi: f64,
+    n: u32,
+    at: Vec<f64>,
+    size: (u32, u32),
+    color: &'static str,
+    palette: &'static str,
+    supersample: u32,
+    crop: Option<[f64; 4]>,
+    slab: Option<(&'static str, f64, f64)>,
+    camera: Option<(f64, f64, f64)>,
+    spacetime: Option<u32>,
+}
+
+fn render_draw() -> impl Strategy<Value = RenderDraw> {
+    let colors = prop::sample::select(vec!["mass", "diameter", "speed", "density"]);
+    // Mostly valid values, some not: each must be drawn or refused in one sentence.
+    let palettes = prop::sample::select(vec!["viridis", "inferno", "turbo", "cividis", "nonsense"]);
+    let axes = prop::sample::select(vec!["x", "y", "z", "z", "w"]);
+    let sorted = |(a, b): (f64, f64)| (a.min(b), a.max(b));
+    (
+        (prop::bool::ANY, 1usize..=3, -6.0..-0.4f64, 2u32..3000),
+        (
+            prop::collection::vec(0.0..3.0f64, 1..3),
+            (1u32..700, 1u32..700),
+        ),
+        (colors, palettes, prop::option::weighted(0.9, 1u32..4)),
+        (
+            prop::option::of((
+                (-20.0..120.0f64, -20.0..120.0f64),
+                (-20.0..120.0f64, -20.0..120.0f64),
+            )),
+            prop::option::of((axes, (-10.0..100.0f64, -10.0..100.0f64))),
+            prop::option::of((-400.0..400.0f64, -100.0..100.0f64, 1.0..500.0f64)),
+            prop::option::weighted(0.2, 1u32..400),
+        ),
+    )
+        .prop_map(
+            move |((bam, dim, log_phi, n), (at, size), (color, palette, supersample), view)| {
+                let (crop, slab, camera, spacetime) = view;
+                RenderDraw {
+                    model: if bam { "bam" } else { "ggm" },
+                    dim,
+                    phi: 10f64.powf(log_phi),
+                    n,
+                    at,
+                    size,
+                    color,
+                    palette,
+                    supersample: supersample.unwrap_or(0),
+                    // The flags of other dimensions are refused; draw them now and then.
+                    crop: crop.filter(|_| dim < 3 || n % 7 == 0).map(|(x, y)| {
+                        let ((x0, x1), (y0, y1)) = (sorted(x), sorted(y));
+                        [x0, y0, x1, y1]
+                    }),
+                    slab: slab
+                        .filter(|_| dim == 3 || n % 7 == 0)
+                        .map(|(axis, range)| {
+                            let (low, high) = sorted(range);
+                            (axis, low, high)
+                        }),
+                    camera: camera.filter(|_| dim == 3 || n % 7 == 0),
+                    spacetime: spacetime.filter(|_| dim == 1 || n % 7 == 0),
+                }
+            },
+        )
+}
+
+impl RenderDraw {
+    fn args(&self, out: &std::path::Path) -> Vec<String> {
+        let join = |v: &[f64]| v.iter().map(f64::to_string).collect::<Vec<_>>().join(",");
+        let mut args: Vec<String> = vec![
+            "render".into(),
+            "--quiet".into(),
+            "--model".into(),
+            self.model.into(),
+            "--dim".into(),
+            self.dim.to_string(),
+            "--phi".into(),
+            self.phi.to_string(),
+            "--n".into(),
+            self.n.to_string(),
+            "--at".into(),
+            join(&self.at),
+            "--width".into(),
+            self.size.0.to_string(),
+            "--height".into(),
+            self.size.1.to_string(),
+            "--color".into(),
+            self.color.into(),
+            "--palette".into(),
+            self.palette.into(),
+            "--supersample".into(),
+            self.supersample.to_string(),
+            "--out".into(),
+            out.to_str().unwrap().into(),
+        ];
+        // Joined with `=`, as a value may start with a minus sign.
+        if let Some(crop) = self.crop {
+            args.push(format!("--crop={}", join(&crop)));
+        }
+        if let Some((axis, low, high)) = self.slab {
+            args.push(format!("--slab={axis},{low},{high}"));
+        }
+        if let Some((yaw, pitch, distance)) = self.camera {
+            args.extend([
+                format!("--yaw={yaw}"),
+                format!("--pitch={pitch}"),
+                format!("--distance={distance}"),
+            ]);
+        }
+        if let Some(rows) = self.spacetime {
+            args.extend(["--spacetime".into(), rows.to_string()]);
+        }
+        args
+    }
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(24))]
+
+    #[test]
+    fn every_render_draw_draws_or_is_refused_in_one_sentence(d in render_draw()) {
+        if !common::have_adapter("every_render_draw_draws_or_is_refused_in_one_sentence") {
+            return Ok(());
+        }
+        let out = scratch("render-draw");
+        let args = d.args(&out);
+        let (code, stderr) = run_limited(&args, None);
+        prop_assert!(code == 0 || code == 2, "exit {code} for {args:?}: {stderr}");
+        if code == 2 {
+            prop_assert!(one_sentence(&stderr), "not one sentence for {args:?}: {stderr}");
+        } else {
+            prop_assert!(out.exists(), "nothing written for {args:?}");
+        }
     }
 }
