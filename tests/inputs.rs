@@ -336,18 +336,21 @@ impl RenderDraw {
             "--out".into(),
             out.to_str().unwrap().into(),
         ];
-        // Joined with `=`, as a value may start with a minus sign.
+        // Values that start with a minus sign are taken as values, not flags.
         if let Some(crop) = self.crop {
-            args.push(format!("--crop={}", join(&crop)));
+            args.extend(["--crop".into(), join(&crop)]);
         }
         if let Some((axis, low, high)) = self.slab {
-            args.push(format!("--slab={axis},{low},{high}"));
+            args.extend(["--slab".into(), format!("{axis},{low},{high}")]);
         }
         if let Some((yaw, pitch, distance)) = self.camera {
             args.extend([
-                format!("--yaw={yaw}"),
-                format!("--pitch={pitch}"),
-                format!("--distance={distance}"),
+                "--yaw".into(),
+                yaw.to_string(),
+                "--pitch".into(),
+                pitch.to_string(),
+                "--distance".into(),
+                distance.to_string(),
             ]);
         }
         if let Some(rows) = self.spacetime {

@@ -10,7 +10,9 @@ use clap::{Args, Parser, Subcommand};
 
 use crate::observe::ClusterDefinition;
 use crate::observe::clusters::unit_diameter_volume;
-use crate::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
+use crate::sim::{
+    AnySimulation, CollapseGuard, Model, SimConfig, SimError, SystemSize, VelocityDistribution,
+};
 
 #[derive(Parser, Debug)]
 #[command(name = "clump", version, about, long_about = None)]
@@ -152,6 +154,15 @@ impl ModelArgs {
 
 /// Engine memory per particle, with room for the initialisation and the cluster grid.
 const BYTES_PER_PARTICLE_ESTIMATE: u64 = 400;
+
+/// The simulation of `config` at t = 0. A system that cannot be set up at all (no arrangement
+/// of its spheres fits, or its box is under two diameters) is the flags' fault: a usage error.
+pub(crate) fn set_up(config: &SimConfig) -> anyhow::Result<AnySimulation> {
+    AnySimulation::new(config).map_err(|e| match e {
+        SimError::Crowded { .. } | SimError::FiniteSize { .. } => usage(e.to_string()),
+        e => e.into(),
+    })
+}
 
 /// Refuses a system of `count` particles (set by `flags`) that would not fit in memory.
 fn check_memory(count: f64, flags: &str) -> anyhow::Result<()> {

@@ -68,7 +68,7 @@ pub struct ViewArgs {
     #[arg(long)]
     pub scale: Option<Scale>,
     /// Fixed values at the two ends of the colour map (default: each picture's extent)
-    #[arg(long, value_name = "MIN,MAX", value_parser = parse_pair)]
+    #[arg(long, value_name = "MIN,MAX", value_parser = parse_pair, allow_hyphen_values = true)]
     pub color_range: Option<(f64, f64)>,
     /// Leave out the colour bar
     #[arg(long)]
@@ -80,16 +80,16 @@ pub struct ViewArgs {
     #[arg(long, value_name = "K", value_parser = clap::value_parser!(u32).range(1..=8))]
     pub supersample: Option<u32>,
     /// 1D/2D: show only the rectangle x0..x1 x y0..y1 of the box (1D uses x0..x1)
-    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = parse_crop)]
+    #[arg(long, value_name = "X0,Y0,X1,Y1", value_parser = parse_crop, allow_hyphen_values = true)]
     pub crop: Option<[f32; 4]>,
     /// 3D: draw only the particles whose centres lie in a slab, e.g. z,0,10
     #[arg(long, value_name = "AXIS,MIN,MAX", value_parser = parse_slab)]
     pub slab: Option<Slab>,
     /// 3D camera azimuth about z, degrees from the x axis [default: 35]
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub yaw: Option<f32>,
     /// 3D camera elevation above the xy plane, degrees [default: 25]
-    #[arg(long)]
+    #[arg(long, allow_negative_numbers = true)]
     pub pitch: Option<f32>,
     /// 3D camera distance from the box centre, in initial diameters [default: the whole box
     /// just fits]
@@ -474,7 +474,7 @@ pub fn execute(args: &RenderArgs) -> anyhow::Result<()> {
     }
     match plan.spacetime {
         Some(rows) => {
-            let mut sim = AnySimulation::new(&plan.config)?;
+            let mut sim = super::set_up(&plan.config)?;
             render_spacetime(&plan, &mut sim, rows, &progress)?;
         }
         None => {
@@ -490,7 +490,7 @@ pub fn execute(args: &RenderArgs) -> anyhow::Result<()> {
                     plan.width, plan.height, plan.supersample
                 )));
             }
-            let mut sim = AnySimulation::new(&plan.config)?;
+            let mut sim = super::set_up(&plan.config)?;
             render_frames(&plan, &mut sim, &mut headless, &progress)?;
         }
     }

@@ -341,11 +341,7 @@ pub fn run_plan_with(plan: &RunPlan, out: &Path, options: RunOptions) -> anyhow:
             })?)
         }
     };
-    let sim = AnySimulation::new(&plan.sim).map_err(|e| match e {
-        // The system asked for cannot be set up: the flags are at fault.
-        SimError::Crowded { .. } | SimError::FiniteSize { .. } => usage(e.to_string()),
-        e => e.into(),
-    })?;
+    let sim = super::set_up(&plan.sim)?;
     let progress = Progress {
         next_stop: 0,
         initial_energy: None,
