@@ -16,6 +16,16 @@ use proptest::prelude::*;
 
 use common::{command, scratch};
 
+/// `cases` draws from a fixed seed, so that every run of the suite draws the same cases (and a
+/// failure in CI is one anybody can repeat); another seed or more cases explore further.
+fn fixed(cases: u32) -> ProptestConfig {
+    ProptestConfig {
+        cases,
+        rng_seed: proptest::test_runner::RngSeed::Fixed(0x5eed_c1a5),
+        ..ProptestConfig::default()
+    }
+}
+
 /// What the memory check allows a particle, as `clump run` estimates it.
 const ENGINE_BYTES_PER_PARTICLE: f64 = 400.0;
 
@@ -174,6 +184,7 @@ fn run_limited(args: &[String], limit: Option<f64>) -> (i32, String) {
     let mut command = command();
     command
         .args(args)
+        .env("XDG_RUNTIME_DIR", runtime_dir())
         .stdout(Stdio::null())
         .stderr(Stdio::piped());
     if let Some(limit) = limit {
@@ -209,6 +220,18 @@ fn run_limited(args: &[String], limit: Option<f64>) -> (i32, String) {
     (code, stderr)
 }
 
+/// A private runtime directory for the children, so that the graphics libraries say nothing
+/// of a missing one and a refusal's one sentence is all that standard error holds.
+fn runtime_dir() -> &'static std::path::Path {
+    static DIR: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
+    DIR.get_or_init(|| {
+        use std::os::unix::fs::PermissionsExt as _;
+        let dir = common::scratch_dir("xdg-runtime");
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o700)).unwrap();
+        dir
+    })
+}
+
 /// Whether `stderr` is a refusal in one sentence: a first line `error: …`, and after it at most
 /// the argument parser's hint.
 fn one_sentence(stderr: &str) -> bool {
@@ -218,7 +241,7 @@ fn one_sentence(stderr: &str) -> bool {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(48))]
+    #![proptest_config(fixed(48))]
 
     #[test]
     fn every_draw_runs_or_is_refused_in_one_sentence(d in draw()) {
@@ -361,7 +384,7 @@ impl RenderDraw {
 }
 
 proptest! {
-    #![proptest_config(ProptestConfig::with_cases(24))]
+    #![proptest_config(fixed(24))]
 
     #[test]
     fn every_render_draw_draws_or_is_refused_in_one_sentence(d in render_draw()) {

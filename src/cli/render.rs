@@ -566,10 +566,11 @@ fn advance(sim: &mut AnySimulation, t: f64, progress: &Progress) -> anyhow::Resu
         };
         match sim.advance_to(next) {
             Ok(()) => {}
+            // A time past the end of the physics is asked for: the flags' fault.
             Err(e @ SimError::FiniteSize { .. }) => {
-                return Err(anyhow::anyhow!(
+                return Err(usage(format!(
                     "cannot draw --at {t}: {e}; choose earlier times or a larger --box"
-                ));
+                )));
             }
             Err(e) => return Err(e.into()),
         }
