@@ -29,7 +29,7 @@
 use crate::snapshot::Snapshot;
 
 pub use super::grid::{ClusterStats, unit_diameter_volume};
-use super::grid::{Grid, largest_f32_at_most, union};
+use super::grid::{Grid, combine_three, largest_f32_at_most, union};
 
 /// Finds the clusters of `snapshot` by the recipe in the module documentation.
 pub fn find_clusters(snapshot: &Snapshot, phi_c: f64, target_cell: f64) -> ClusterStats {
@@ -47,14 +47,15 @@ pub fn local_packing_fraction(snapshot: &Snapshot, target_cell: f64) -> Vec<f32>
 const GAS: u32 = u32::MAX;
 
 /// `out[c] = values[c - 1] + values[c] + values[c + 1]` along `axis` of whole lines of `n`
-/// cells, periodically. With fewer than three cells per side the block wraps onto itself, and
-/// each cell counts once (scaled to three cells' worth, as a block of three would see the
-/// uniform row).
+/// cells, periodically, by the rule of [`combine_three`].
 fn box_filter_along(n: usize, axis: usize, values: &[f32], out: &mut [f32]) {
-    match n {
-        1 => out.iter_mut().zip(values).for_each(|(o, v)| *o = 3.0 * v),
-        2 => combine_along(n, axis, values, out, |_, here, next| 1.5 * (here + next)),
-        _ => combine_along(n, axis, values, out, |prev, here, next| prev + here + next),
+    if n == 1 {
+        // A line of one cell is its own neighbour on both sides.
+        out.iter_mut()
+            .zip(values)
+            .for_each(|(o, &v)| *o = combine_three(1, v, v, v));
+    } else {
+        combine_along(n, axis, values, out, |p, h, x| combine_three(n, p, h, x));
     }
 }
 
@@ -452,12 +453,10 @@ impl ClusterSearch {
                         &self.zeros[..]
                     }
                 });
-                let out = &mut self.phi;
-                match grid.n {
-                    1 => out.iter_mut().zip(here).for_each(|(o, v)| *o = 3.0 * v),
-                    2 => combine_blocks(prev, here, next, out, |_, here, next| 1.5 * (here + next)),
-                    _ => combine_blocks(prev, here, next, out, |p, h, x| p + h + x),
-                }
+                let n = grid.n;
+                combine_blocks(prev, here, next, &mut self.phi, |p, h, x| {
+                    combine_three(n, p, h, x)
+                });
                 Some(&self.phi[..])
             } else {
                 None

@@ -120,7 +120,9 @@ impl Grid {
 }
 
 /// One cell of the box filter along an axis: its value from the cells before, at and after it on a
-/// line of `n` cells.
+/// line of `n` cells. With fewer than three cells per side the block wraps onto itself, and each
+/// cell counts once, scaled to three cells' worth as a block of three would see the uniform row.
+/// The one rule of the sweep and of the dilute search.
 pub(super) fn combine_three(n: usize, prev: f32, here: f32, next: f32) -> f32 {
     match n {
         1 => 3.0 * here,
