@@ -50,6 +50,7 @@ enum Search {
     /// On a thread of its own; on the simulation's thread too while that one is busy, so
     /// that a burst of early samples keeps both cores searching.
     Aside {
+        /// Taken only when the observer is dropped, to end the thread.
         jobs: Option<SyncSender<(u64, Snapshot)>>,
         results: Receiver<Searched>,
         thread: Option<JoinHandle<()>>,
@@ -174,9 +175,9 @@ impl Observer {
                 };
                 sim.snapshot_into(&mut copy, false);
                 *bytes = (*bytes).max(*buffers * snapshot_bytes(&copy));
-                let Some(jobs) = jobs else {
-                    return Err(SearchFailed);
-                };
+                let jobs = jobs
+                    .as_ref()
+                    .expect("the queue is open until the observer is dropped");
                 match jobs.try_send((number, copy)) {
                     Ok(()) => {}
                     Err(TrySendError::Full((_, copy))) => {
