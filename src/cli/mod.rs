@@ -124,12 +124,12 @@ impl ModelArgs {
         };
         // Checked before anything is built, with the flags that set the count.
         match size {
-            SystemSize::Particles(n) => check_memory(n as f64, &format!("--n {n}"))?,
+            SystemSize::Particles(n) => check_memory(n as f64, &size_flags(size, phi))?,
             SystemSize::BoxSide(l)
                 if l > 0.0 && phi > 0.0 && phi < 1.0 && (1..=3).contains(&dim) =>
             {
                 let count = phi * l.powi(dim as i32) / unit_diameter_volume(dim);
-                check_memory(count, &format!("--box {l} at --phi {phi}"))?;
+                check_memory(count, &size_flags(size, phi))?;
             }
             SystemSize::BoxSide(_) => {}
         }
@@ -162,6 +162,14 @@ pub(crate) fn set_up(config: &SimConfig) -> anyhow::Result<AnySimulation> {
         SimError::Crowded { .. } | SimError::FiniteSize { .. } => usage(e.to_string()),
         e => e.into(),
     })
+}
+
+/// The flags that set a system's size, as a refusal names them.
+pub(crate) fn size_flags(size: SystemSize, phi: f64) -> String {
+    match size {
+        SystemSize::Particles(n) => format!("--n {n}"),
+        SystemSize::BoxSide(l) => format!("--box {l} at --phi {phi}"),
+    }
 }
 
 /// Refuses a system of `count` particles (set by `flags`) that would not fit in memory.

@@ -15,7 +15,7 @@ use crate::io::preset::Preset;
 use crate::io::{ClustersWriter, TimeseriesWriter, checkpoint, write_json_atomically};
 use crate::observe::sensitivity::{CLUSTERS_FILE, ClusterRow, search_bytes_per_particle};
 use crate::observe::{ClusterDefinition, Observation, Observer, Row, log_schedule};
-use crate::sim::{AnySimulation, Counters, Model, SimConfig, SimError};
+use crate::sim::{AnySimulation, Counters, Model, SimConfig, SimError, SystemSize};
 
 #[derive(Args, Clone, Debug)]
 pub struct RunArgs {
@@ -219,11 +219,11 @@ impl RunArgs {
             .runs
             .map_or(1, |k| k.min(rayon::current_num_threads() as u64));
         if search > 0.0 || at_once > 1 {
-            let phi = self.model.phi.unwrap_or(sim.phi);
-            let mut flags = match (self.model.n, self.model.box_len) {
-                (None, Some(l)) => format!("--box {l} at --phi {phi}"),
-                _ => format!("--n {} at --phi {phi}", sim.n),
+            let size = match self.model.box_len {
+                Some(l) => SystemSize::BoxSide(l),
+                None => SystemSize::Particles(sim.n),
             };
+            let mut flags = super::size_flags(size, self.model.phi.unwrap_or(sim.phi));
             if let Some(runs) = self.runs.filter(|_| at_once > 1) {
                 flags += &format!(" with --runs {runs} ({at_once} at once)");
             }
