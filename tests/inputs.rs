@@ -11,8 +11,11 @@ use std::process::Stdio;
 
 use clump::observe::ClusterDefinition;
 use clump::observe::sensitivity::search_bytes_per_particle;
-use clump::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
+use clump::sim::{
+    CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution, unit_diameter_volume,
+};
 use proptest::prelude::*;
+use proptest::test_runner::TestCaseError;
 
 use common::{command, scratch};
 
@@ -98,13 +101,20 @@ fn draw() -> impl Strategy<Value = Draw> {
 }
 
 impl Draw {
-    fn args(&self, out: &std::path::Path) -> Vec<String> {
-        let unit = [1.0, std::f64::consts::PI / 4.0, std::f64::consts::PI / 6.0][self.dim - 1];
-        let size = if self.by_count {
-            ["--n".to_string(), format!("{}", self.n)]
+    /// `--n`, or the box side that holds about that many particles at the draw's φ.
+    fn size(&self) -> SystemSize {
+        if self.by_count {
+            SystemSize::Particles(self.n as usize)
         } else {
-            let side = (self.n * unit / self.phi).powf(1.0 / self.dim as f64);
-            ["--box".to_string(), format!("{side}")]
+            let volume = self.n * unit_diameter_volume(self.dim) / self.phi;
+            SystemSize::BoxSide(volume.powf(1.0 / self.dim as f64))
+        }
+    }
+
+    fn args(&self, out: &std::path::Path) -> Vec<String> {
+        let size = match self.size() {
+            SystemSize::Particles(n) => ["--n".to_string(), n.to_string()],
+            SystemSize::BoxSide(side) => ["--box".to_string(), side.to_string()],
         };
         let mut args: Vec<String> = ["run", "--quiet", "--force", "--model", self.model]
             .map(String::from)
@@ -140,12 +150,7 @@ impl Draw {
 
     /// The memory the run may take: its estimate per particle and what any process holds.
     fn allowed_bytes(&self) -> f64 {
-        let size = if self.by_count {
-            SystemSize::Particles(self.n as usize)
-        } else {
-            let unit = [1.0, std::f64::consts::PI / 4.0, std::f64::consts::PI / 6.0][self.dim - 1];
-            SystemSize::BoxSide((self.n * unit / self.phi).powf(1.0 / self.dim as f64))
-        };
+        let size = self.size();
         let model = if self.model == "bam" {
             Model::Bam
         } else {
@@ -232,6 +237,24 @@ fn runtime_dir() -> &'static std::path::Path {
     })
 }
 
+/// The verdict on one draw: it ran and wrote `output`, or exited 2 with one sentence.
+fn ran_or_refused(
+    args: &[String],
+    (code, stderr): (i32, String),
+    output: &std::path::Path,
+) -> Result<(), TestCaseError> {
+    prop_assert!(code == 0 || code == 2, "exit {code} for {args:?}: {stderr}");
+    if code == 2 {
+        prop_assert!(
+            one_sentence(&stderr),
+            "not one sentence for {args:?}: {stderr}"
+        );
+    } else {
+        prop_assert!(output.exists(), "no {} for {args:?}", output.display());
+    }
+    Ok(())
+}
+
 /// Whether `stderr` is a refusal in one sentence: a first line `error: …`, and after it at most
 /// the argument parser's hint.
 fn one_sentence(stderr: &str) -> bool {
@@ -247,13 +270,8 @@ proptest! {
     fn every_draw_runs_or_is_refused_in_one_sentence(d in draw()) {
         let out = scratch("draw");
         let args = d.args(&out);
-        let (code, stderr) = run_limited(&args, Some(d.allowed_bytes()));
-        prop_assert!(code == 0 || code == 2, "exit {code} for {args:?}: {stderr}");
-        if code == 2 {
-            prop_assert!(one_sentence(&stderr), "not one sentence for {args:?}: {stderr}");
-        } else {
-            prop_assert!(out.join("summary.json").is_file(), "no summary for {args:?}");
-        }
+        let outcome = run_limited(&args, Some(d.allowed_bytes()));
+        ran_or_refused(&args, outcome, &out.join("summary.json"))?;
     }
 }
 
@@ -393,12 +411,7 @@ proptest! {
         }
         let out = scratch("render-draw");
         let args = d.args(&out);
-        let (code, stderr) = run_limited(&args, None);
-        prop_assert!(code == 0 || code == 2, "exit {code} for {args:?}: {stderr}");
-        if code == 2 {
-            prop_assert!(one_sentence(&stderr), "not one sentence for {args:?}: {stderr}");
-        } else {
-            prop_assert!(out.exists(), "nothing written for {args:?}");
-        }
+        let outcome = run_limited(&args, None);
+        ran_or_refused(&args, outcome, &out)?;
     }
 }
