@@ -293,12 +293,7 @@ fn lattice_sites<const D: usize>(
     let side: [f64; D] = std::array::from_fn(|k| box_len / cells[k] as f64);
     (0..total)
         .flat_map(|c| {
-            let mut rest = c;
-            let cell: [usize; D] = std::array::from_fn(|k| {
-                let i = rest % cells[k];
-                rest /= cells[k];
-                i
-            });
+            let cell = digits(c, cells);
             basis.iter().map(move |offset| {
                 std::array::from_fn(|k| (cell[k] as f64 + offset[k] + shift) * side[k])
             })
@@ -329,12 +324,7 @@ fn roomiest_lattice<const D: usize>(n: usize, box_len: f64) -> Option<(Vec<[f64;
         let (low, high) = (ideal.saturating_sub(2).max(1), ideal + 2);
         let choices = (high - low + 1).pow(D as u32);
         for choice in 0..choices {
-            let mut rest = choice;
-            let cells: [usize; D] = std::array::from_fn(|_| {
-                let m = low + rest % (high - low + 1);
-                rest /= high - low + 1;
-                m
-            });
+            let cells = digits(choice, [high - low + 1; D]).map(|m| low + m);
             if basis.len() * cells.iter().product::<usize>() < n {
                 continue;
             }
@@ -349,6 +339,16 @@ fn roomiest_lattice<const D: usize>(n: usize, box_len: f64) -> Option<(Vec<[f64;
     (room >= 1.0 + 1e-9).then(|| (bases.swap_remove(b), cells))
 }
 
+/// The digits of `index` in the mixed radix `radix`, the first digit varying fastest: the
+/// coordinates of a cell, a choice of cells per axis, a neighbouring image.
+fn digits<const D: usize>(mut index: usize, radix: [usize; D]) -> [usize; D] {
+    std::array::from_fn(|k| {
+        let digit = index % radix[k];
+        index /= radix[k];
+        digit
+    })
+}
+
 /// The distance between the nearest two sites of a periodic lattice: cells are rectangular,
 /// so the nearest image of each pair of basis sites lies within one cell along every axis.
 fn nearest_sites<const D: usize>(basis: &[[f64; D]], cells: [usize; D], box_len: f64) -> f64 {
@@ -357,11 +357,10 @@ fn nearest_sites<const D: usize>(basis: &[[f64; D]], cells: [usize; D], box_len:
     for p in basis {
         for q in basis {
             for shift in 0..3usize.pow(D as u32) {
-                let mut rest = shift;
+                let steps = digits(shift, [3; D]);
                 let d2: f64 = (0..D)
                     .map(|k| {
-                        let j = (rest % 3) as f64 - 1.0;
-                        rest /= 3;
+                        let j = steps[k] as f64 - 1.0;
                         ((q[k] - p[k] + j) * side[k]).powi(2)
                     })
                     .sum();
