@@ -8,6 +8,7 @@ use super::exponents::{
     Analysis, AnalysisOptions, DEFAULT_FIT_SPAN, DEFAULT_MIN_PARTICLES, DEFAULT_WINDOW,
     ExponentReport, Interval, RangeSelect, analyze,
 };
+use super::ics::DEFAULT_PLATEAU_BAND;
 use super::plot::write_plots;
 use super::sensitivity::{cluster_sensitivity, write_sensitivity_csv};
 
@@ -47,6 +48,9 @@ pub struct AnalyzeArgs {
     /// they end: the extrapolation uses the samples nearest to E, 1/m → 0.
     #[arg(long, default_value_t = DEFAULT_FIT_SPAN, value_name = "FACTOR")]
     pub fit_span: f64,
+    /// Relative half-width of the band in which a plateau's local slopes stay (θ_ics, ζ_ics).
+    #[arg(long, default_value_t = DEFAULT_PLATEAU_BAND, value_name = "FRACTION")]
+    pub plateau_band: f64,
     /// Write the tables and exponents.json but no PNG figures.
     #[arg(long)]
     pub no_plots: bool,
@@ -66,6 +70,7 @@ impl AnalyzeArgs {
             zeta_time: None,
             min_particles: DEFAULT_MIN_PARTICLES,
             fit_span: DEFAULT_FIT_SPAN,
+            plateau_band: DEFAULT_PLATEAU_BAND,
             no_plots: false,
         }
     }
@@ -97,6 +102,7 @@ impl AnalyzeArgs {
             )?,
             min_particles: self.min_particles,
             fit_span: self.fit_span,
+            plateau_band: self.plateau_band,
         })
     }
 }
@@ -176,6 +182,7 @@ fn print_summary(r: &ExponentReport, out: &Path) {
         r.hyperscaling_target,
         r.cpy
     );
+    print_plateaus(r);
     if let Some(s) = &r.sensitivity {
         println!("zeta by cluster definition (same fit samples as above):");
         let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
@@ -198,6 +205,66 @@ fn print_summary(r: &ExponentReport, out: &Path) {
     }
     println!("errors: {}", r.error_method);
     println!("wrote {}", out.display());
+}
+
+/// The plateau exponents and, for the gas, the landmarks of its cooling.
+fn print_plateaus(r: &ExponentReport) {
+    let ics = &r.ics;
+    let one = |name: &str,
+               value: Option<f64>,
+               err: Option<f64>,
+               sys: Option<f64>,
+               range: &Option<super::ics::PlateauRange>,
+               missing: &Option<String>| {
+        match (value, range) {
+            (Some(v), Some(p)) => println!(
+                "{name} = {v:.4} ± {:.4} (stat) ± {:.4} (range)   ({} plateau t = {:.3e}..{:.3e}, \
+                 {:.2} decades, {} samples; from {} to {})",
+                err.unwrap_or(f64::NAN),
+                sys.unwrap_or(f64::NAN),
+                p.regime,
+                p.t_min,
+                p.t_max,
+                p.decades,
+                p.points,
+                p.start,
+                p.end
+            ),
+            _ => println!(
+                "{name}: no plateau: {}",
+                missing.as_deref().unwrap_or("not determined")
+            ),
+        }
+    };
+    one(
+        "theta_ics",
+        ics.theta_ics,
+        ics.theta_ics_err,
+        ics.theta_ics_sys,
+        &ics.theta_ics_range,
+        &ics.theta_ics_missing,
+    );
+    one(
+        "zeta_ics ",
+        ics.zeta_ics,
+        ics.zeta_ics_err,
+        ics.zeta_ics_sys,
+        &ics.zeta_ics_range,
+        &ics.zeta_ics_missing,
+    );
+    if let Some(c) = &ics.cooling {
+        let time = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.3e}"));
+        println!(
+            "Haff time t0 = {} ± {} (kinetic theory {}); Haff's law ends at t = {}, clustering \
+             from t = {}, finite size from t = {}",
+            time(c.haff_t0),
+            time(c.haff_t0_err),
+            time(c.haff_t0_kinetic),
+            time(c.haff_end_t),
+            time(c.clustering_onset_t),
+            time(c.finite_size_t)
+        );
+    }
 }
 
 fn num(v: f64) -> String {

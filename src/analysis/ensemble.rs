@@ -31,6 +31,10 @@ pub struct Ensemble {
     /// Dimension and model from the runs' `summary.json`, when present.
     pub dim: Option<usize>,
     pub model: Option<String>,
+    /// Packing fraction and coefficient of restitution of the first run's `summary.json`
+    /// (for the kinetic theory's Haff time).
+    pub phi: Option<f64>,
+    pub restitution: Option<f64>,
     /// Remarks worth showing the user (e.g. runs of unequal length were cut to the shortest).
     pub notes: Vec<String>,
 }
@@ -96,14 +100,16 @@ impl Ensemble {
             }
         }
 
-        let (dim, model) = read_metadata(run_dirs)?;
+        let meta = read_metadata(run_dirs)?;
         let mut ensemble = Self {
             run_dirs: run_dirs.to_vec(),
             columns,
             runs,
             mean: Vec::new(),
-            dim,
-            model,
+            dim: meta.dim,
+            model: meta.model,
+            phi: meta.phi,
+            restitution: meta.restitution,
             notes,
         };
         ensemble.mean = ensemble.mean_excluding(None);
@@ -342,10 +348,21 @@ pub(crate) fn read_columns(
     Ok((header, columns))
 }
 
-/// Dimension and model from the runs' `summary.json` files; runs without one are skipped, but
-/// runs that disagree are an error.
-fn read_metadata(run_dirs: &[PathBuf]) -> Result<(Option<usize>, Option<String>), AnalysisError> {
+/// What the runs' `summary.json` files say of the system.
+#[derive(Default)]
+struct Metadata {
+    dim: Option<usize>,
+    model: Option<String>,
+    phi: Option<f64>,
+    restitution: Option<f64>,
+}
+
+/// Dimension and model from the runs' `summary.json` files (φ and e from the first that has
+/// one); runs without one are skipped, but runs that disagree in dimension or model are an
+/// error.
+fn read_metadata(run_dirs: &[PathBuf]) -> Result<Metadata, AnalysisError> {
     let mut found: Option<(PathBuf, Option<usize>, Option<String>)> = None;
+    let mut meta = Metadata::default();
     for dir in run_dirs {
         let path = dir.join("summary.json");
         let Ok(text) = fs::read_to_string(&path) else {
@@ -360,7 +377,11 @@ fn read_metadata(run_dirs: &[PathBuf]) -> Result<(Option<usize>, Option<String>)
         let dim = config["dim"].as_u64().map(|d| d as usize);
         let model = config["model"].as_str().map(str::to_lowercase);
         match &found {
-            None => found = Some((path, dim, model)),
+            None => {
+                meta.phi = config["phi"].as_f64();
+                meta.restitution = config["e"].as_f64();
+                found = Some((path, dim, model));
+            }
             Some((first, d0, m0)) => {
                 if (dim.is_some() && *d0 != dim) || (model.is_some() && *m0 != model) {
                     return Err(AnalysisError::BadFile {
@@ -374,5 +395,9 @@ fn read_metadata(run_dirs: &[PathBuf]) -> Result<(Option<usize>, Option<String>)
             }
         }
     }
-    Ok(found.map_or((None, None), |(_, d, m)| (d, m)))
+    if let Some((_, dim, model)) = found {
+        meta.dim = dim;
+        meta.model = model;
+    }
+    Ok(meta)
 }

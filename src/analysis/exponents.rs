@@ -49,6 +49,7 @@ use serde::Serialize;
 use super::AnalysisError;
 use super::ensemble::Ensemble;
 use super::fit::{LineFit, fit_line, fit_parabola, levenberg_marquardt, sliding_fits};
+use super::ics::IcsExponents;
 use super::sensitivity::Sensitivity;
 
 pub const DEFAULT_WINDOW: f64 = 1.6;
@@ -56,9 +57,9 @@ pub const DEFAULT_MIN_PARTICLES: f64 = 100.0;
 /// Automatic fit ranges span this factor in the abscissa (E or 1/m), ending at the late end.
 pub const DEFAULT_FIT_SPAN: f64 = 10.0;
 /// Upper end of the linear θ_i(E) regime found in the paper (Sec. IV A).
-const THETA_MAX_ENERGY: f64 = 0.5;
+pub(super) const THETA_MAX_ENERGY: f64 = 0.5;
 /// ζ candidates need the mass at least doubled, the counterpart of E ≤ E(0)/2.
-const ZETA_MIN_MASS_FACTOR: f64 = 2.0;
+pub(super) const ZETA_MIN_MASS_FACTOR: f64 = 2.0;
 /// Pointwise errors of θ_i and ζ_i are floored here, so that nearly noiseless data are not cut
 /// by the window's own O(h²) bias.
 const SIGMA_FLOOR: f64 = 5e-4;
@@ -119,6 +120,8 @@ pub struct AnalysisOptions {
     pub min_particles: f64,
     /// Automatic ranges span at most this factor in E or 1/m, back from their late end.
     pub fit_span: f64,
+    /// Relative half-width of the band of a plateau's local slopes ([`super::ics`]).
+    pub plateau_band: f64,
 }
 
 impl Default for AnalysisOptions {
@@ -130,6 +133,7 @@ impl Default for AnalysisOptions {
             zeta: RangeSelect::Auto,
             min_particles: DEFAULT_MIN_PARTICLES,
             fit_span: DEFAULT_FIT_SPAN,
+            plateau_band: super::ics::DEFAULT_PLATEAU_BAND,
         }
     }
 }
@@ -252,6 +256,9 @@ pub struct ExponentReport {
     pub energy_fit_free: Option<EnergyFit>,
     pub mass_fit: Option<MassFit>,
     pub notes: Vec<String>,
+    /// The plateau (ICS) exponents and the cooling's landmarks.
+    #[serde(flatten)]
+    pub ics: IcsExponents,
     /// How ζ moves with the cluster definition (granular gas runs with `clusters.csv`).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub sensitivity: Option<Sensitivity>,
@@ -293,11 +300,11 @@ pub struct Analysis {
     pub curves: Curves,
 }
 
-struct Series {
-    t: Vec<f64>,
-    e: Vec<f64>,
-    m: Vec<f64>,
-    v: Vec<f64>,
+pub(super) struct Series {
+    pub(super) t: Vec<f64>,
+    pub(super) e: Vec<f64>,
+    pub(super) m: Vec<f64>,
+    pub(super) v: Vec<f64>,
 }
 
 /// The fitted numbers of one sample.
@@ -344,124 +351,200 @@ impl Estimate {
     }
 }
 
-/// Runs the whole exponent analysis on an ensemble.
-pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, AnalysisError> {
-    let dim = match (opts.dim, ens.dim) {
-        (Some(d), _) | (None, Some(d)) => d,
-        (None, None) => {
+/// The ensemble mean and its leave-one-run-out means on the samples all of them can take the
+/// logarithms of, with their instantaneous exponents and the pointwise errors of those: what
+/// both the extrapolation and the plateau analysis ([`super::ics`]) start from.
+pub(super) struct Prepared {
+    pub(super) dim: usize,
+    /// The ensemble's sample indices kept.
+    pub(super) rows: Vec<usize>,
+    pub(super) full: Series,
+    pub(super) local: Local,
+    pub(super) jack: Vec<Series>,
+    pub(super) jack_local: Vec<Local>,
+    pub(super) theta_i_err: Vec<f64>,
+    pub(super) zeta_i_err: Vec<f64>,
+    /// Pointwise errors averaged over one window and floored.
+    pub(super) sigma_theta: Vec<f64>,
+    pub(super) sigma_zeta: Vec<f64>,
+    pub(super) n_particles: Vec<f64>,
+    pub(super) m0: f64,
+    pub(super) window_points: usize,
+    pub(super) notes: Vec<String>,
+}
+
+impl Prepared {
+    pub(super) fn new(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Self, AnalysisError> {
+        let dim = match (opts.dim, ens.dim) {
+            (Some(d), _) | (None, Some(d)) => d,
+            (None, None) => {
+                return Err(AnalysisError::Input(format!(
+                    "{} has no config.dim in summary.json; give the dimension with --dim 1, 2 or 3",
+                    ens.run_dirs[0].display()
+                )));
+            }
+        };
+        if !(1..=3).contains(&dim) {
             return Err(AnalysisError::Input(format!(
-                "{} has no config.dim in summary.json; give the dimension with --dim 1, 2 or 3",
+                "the dimension must be 1, 2 or 3 (--dim or config.dim), got {dim}"
+            )));
+        }
+        if !(opts.window > 1.0 && opts.window.is_finite()) {
+            return Err(AnalysisError::Input(format!(
+                "--window must be a factor in t greater than 1, got {}",
+                opts.window
+            )));
+        }
+        if opts.min_particles.is_nan() || opts.min_particles < 0.0 {
+            return Err(AnalysisError::Input(format!(
+                "--min-particles must be a non-negative number, got {}",
+                opts.min_particles
+            )));
+        }
+        if !(opts.plateau_band > 0.0 && opts.plateau_band < 0.5) {
+            return Err(AnalysisError::Input(format!(
+                "--plateau-band must be a relative half-width between 0 and 0.5, got {}",
+                opts.plateau_band
+            )));
+        }
+        if opts.fit_span.is_nan() || opts.fit_span <= 1.0 {
+            return Err(AnalysisError::Input(format!(
+                "--fit-span must be a factor greater than 1, got {}",
+                opts.fit_span
+            )));
+        }
+        let k = ens.num_runs();
+        let half = 0.5 * opts.window.ln();
+        let mut notes = ens.notes.clone();
+        if let (Some(given), Some(found)) = (opts.dim, ens.dim)
+            && given != found
+        {
+            notes.push(format!(
+                "--dim {given} overrides config.dim = {found} of the runs' summary.json"
+            ));
+        }
+
+        let col = |name: &str| {
+            ens.column_index(name)
+                .expect("required column checked on load")
+        };
+        let cols = [
+            col("t"),
+            col("energy_ratio"),
+            col("mean_mass"),
+            col("v_rms"),
+        ];
+        let n_col = col("n_particles");
+        let full = ens.mean.clone();
+        let jack: Vec<Vec<Vec<f64>>> = if k >= 2 {
+            (0..k).map(|j| ens.mean_excluding(Some(j))).collect()
+        } else {
+            Vec::new()
+        };
+
+        // A sample enters only if every jackknife sample can take the logarithm of its time
+        // and energy too. A mass or v_rms that is not positive (a gas sample without a
+        // cluster) is NaN there: it leaves the windows of ζ_i and z_i undefined but keeps θ_i.
+        let positive = |v: f64| v > 0.0 && v.is_finite();
+        let rows: Vec<usize> = (0..ens.num_samples())
+            .filter(|&i| {
+                std::iter::once(&full)
+                    .chain(&jack)
+                    .all(|s| positive(s[cols[0]][i]) && positive(s[cols[1]][i]))
+            })
+            .collect();
+        if rows.len() < 3 {
+            return Err(AnalysisError::Input(format!(
+                "{}: fewer than three samples have t > 0 and a positive energy_ratio",
                 ens.run_dirs[0].display()
             )));
         }
-    };
-    if !(1..=3).contains(&dim) {
-        return Err(AnalysisError::Input(format!(
-            "the dimension must be 1, 2 or 3 (--dim or config.dim), got {dim}"
-        )));
+        let series = |s: &[Vec<f64>]| {
+            let pick = |c: usize| rows.iter().map(|&i| s[c][i]).collect::<Vec<f64>>();
+            let pick_positive = |c: usize| {
+                rows.iter()
+                    .map(|&i| if positive(s[c][i]) { s[c][i] } else { f64::NAN })
+                    .collect::<Vec<f64>>()
+            };
+            Series {
+                t: pick(cols[0]),
+                e: pick(cols[1]),
+                m: pick_positive(cols[2]),
+                v: pick_positive(cols[3]),
+            }
+        };
+        let s_full = series(&full);
+        let local = local_exponents(&s_full, half);
+        if local.theta_i.iter().all(|v| v.is_nan()) {
+            return Err(AnalysisError::Input(format!(
+                "--window {} leaves no complete window with three samples in t = {}..{}; use a wider window or longer runs",
+                opts.window,
+                s_full.t[0],
+                s_full.t[s_full.t.len() - 1]
+            )));
+        }
+        let jack_series: Vec<Series> = jack.iter().map(|s| series(s)).collect();
+        let jack_local: Vec<Local> = jack_series
+            .iter()
+            .map(|s| local_exponents(s, half))
+            .collect();
+
+        let u: Vec<f64> = s_full.t.iter().map(|t| t.ln()).collect();
+        let (theta_i_err, zeta_i_err) = if k >= 2 {
+            (
+                jackknife_pointwise(&jack_local, |l| &l.theta_i),
+                jackknife_pointwise(&jack_local, |l| &l.zeta_i),
+            )
+        } else {
+            (local.theta_fit_err.clone(), local.zeta_fit_err.clone())
+        };
+        let sigma_theta = smoothed_sigma(&u, &theta_i_err, half);
+        let sigma_zeta = smoothed_sigma(&u, &zeta_i_err, half);
+
+        let n_particles: Vec<f64> = rows.iter().map(|&i| full[n_col][i]).collect();
+        let m0 = initial_mass(ens, cols[0], cols[2], dim);
+        let window_points = points_per_window(&u, half);
+        Ok(Self {
+            dim,
+            rows,
+            full: s_full,
+            local,
+            jack: jack_series,
+            jack_local,
+            theta_i_err,
+            zeta_i_err,
+            sigma_theta,
+            sigma_zeta,
+            n_particles,
+            m0,
+            window_points,
+            notes,
+        })
     }
-    if !(opts.window > 1.0 && opts.window.is_finite()) {
-        return Err(AnalysisError::Input(format!(
-            "--window must be a factor in t greater than 1, got {}",
-            opts.window
-        )));
-    }
-    if opts.min_particles.is_nan() || opts.min_particles < 0.0 {
-        return Err(AnalysisError::Input(format!(
-            "--min-particles must be a non-negative number, got {}",
-            opts.min_particles
-        )));
-    }
-    if opts.fit_span.is_nan() || opts.fit_span <= 1.0 {
-        return Err(AnalysisError::Input(format!(
-            "--fit-span must be a factor greater than 1, got {}",
-            opts.fit_span
-        )));
-    }
+}
+
+/// Runs the whole exponent analysis on an ensemble.
+pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, AnalysisError> {
+    let prepared = Prepared::new(ens, opts)?;
+    let ics = super::ics::IcsExponents::of(&prepared, ens, opts);
+    let Prepared {
+        dim,
+        rows,
+        full: s_full,
+        local,
+        jack: jack_series,
+        jack_local,
+        theta_i_err,
+        zeta_i_err,
+        sigma_theta,
+        sigma_zeta,
+        n_particles,
+        m0,
+        window_points,
+        mut notes,
+    } = prepared;
     let dimf = dim as f64;
     let k = ens.num_runs();
-    let half = 0.5 * opts.window.ln();
-    let mut notes = ens.notes.clone();
-    if let (Some(given), Some(found)) = (opts.dim, ens.dim)
-        && given != found
-    {
-        notes.push(format!(
-            "--dim {given} overrides config.dim = {found} of the runs' summary.json"
-        ));
-    }
-
-    let col = |name: &str| {
-        ens.column_index(name)
-            .expect("required column checked on load")
-    };
-    let cols = [
-        col("t"),
-        col("energy_ratio"),
-        col("mean_mass"),
-        col("v_rms"),
-    ];
-    let n_col = col("n_particles");
-    let full = ens.mean.clone();
-    let jack: Vec<Vec<Vec<f64>>> = if k >= 2 {
-        (0..k).map(|j| ens.mean_excluding(Some(j))).collect()
-    } else {
-        Vec::new()
-    };
-
-    // A sample enters only if every jackknife sample can take its logarithms too.
-    let rows: Vec<usize> = (0..ens.num_samples())
-        .filter(|&i| {
-            std::iter::once(&full)
-                .chain(&jack)
-                .all(|s| cols.iter().all(|&c| s[c][i] > 0.0 && s[c][i].is_finite()))
-        })
-        .collect();
-    if rows.len() < 3 {
-        return Err(AnalysisError::Input(format!(
-            "{}: fewer than three samples have t > 0 and positive energy_ratio, mean_mass and v_rms",
-            ens.run_dirs[0].display()
-        )));
-    }
-    let series = |s: &[Vec<f64>]| {
-        let pick = |c: usize| rows.iter().map(|&i| s[c][i]).collect::<Vec<f64>>();
-        Series {
-            t: pick(cols[0]),
-            e: pick(cols[1]),
-            m: pick(cols[2]),
-            v: pick(cols[3]),
-        }
-    };
-    let s_full = series(&full);
-    let local = local_exponents(&s_full, half);
-    if local.theta_i.iter().all(|v| v.is_nan()) {
-        return Err(AnalysisError::Input(format!(
-            "--window {} leaves no complete window with three samples in t = {}..{}; use a wider window or longer runs",
-            opts.window,
-            s_full.t[0],
-            s_full.t[s_full.t.len() - 1]
-        )));
-    }
-    let jack_series: Vec<Series> = jack.iter().map(|s| series(s)).collect();
-    let jack_local: Vec<Local> = jack_series
-        .iter()
-        .map(|s| local_exponents(s, half))
-        .collect();
-
-    let u: Vec<f64> = s_full.t.iter().map(|t| t.ln()).collect();
-    let (theta_i_err, zeta_i_err) = if k >= 2 {
-        (
-            jackknife_pointwise(&jack_local, |l| &l.theta_i),
-            jackknife_pointwise(&jack_local, |l| &l.zeta_i),
-        )
-    } else {
-        (local.theta_fit_err.clone(), local.zeta_fit_err.clone())
-    };
-    let sigma_theta = smoothed_sigma(&u, &theta_i_err, half);
-    let sigma_zeta = smoothed_sigma(&u, &zeta_i_err, half);
-
-    let n_particles: Vec<f64> = rows.iter().map(|&i| full[n_col][i]).collect();
-    let m0 = initial_mass(ens, cols[0], cols[2], dim);
-    let window_points = points_per_window(&u, half);
     let min_points = MIN_RANGE_POINTS.max(MIN_RANGE_WINDOWS * window_points);
     let inv_m: Vec<f64> = s_full.m.iter().map(|m| 1.0 / m).collect();
     let jack_inv_m: Vec<Vec<f64>> = jack_series
@@ -654,6 +737,7 @@ pub fn analyze(ens: &Ensemble, opts: &AnalysisOptions) -> Result<Analysis, Analy
         energy_fit_free,
         mass_fit,
         notes,
+        ics,
         sensitivity: None,
     };
 

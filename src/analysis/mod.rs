@@ -8,6 +8,7 @@ pub mod cli;
 pub mod ensemble;
 pub mod exponents;
 pub mod fit;
+pub mod ics;
 pub mod plot;
 pub mod sensitivity;
 
