@@ -44,12 +44,21 @@ pub(crate) enum Layer {
     Band { x0: f64, x1: f64, label: String },
 }
 
-/// A figure as drawn: axes log-log or linear over fixed ranges, layers in drawing order.
+/// How a figure's axes are scaled.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Axes {
+    Linear,
+    LogLog,
+    /// Logarithmic time, linear values: local slopes against t.
+    LogX,
+}
+
+/// A figure as drawn: axes over fixed ranges, layers in drawing order.
 pub(crate) struct Figure {
     pub title: String,
     pub x_label: String,
     pub y_label: String,
-    pub log: bool,
+    pub axes: Axes,
     pub x: (f64, f64),
     pub y: (f64, f64),
     pub legend: SeriesLabelPosition,
@@ -288,7 +297,7 @@ fn curve_figure(a: &Analysis, curve: Curve) -> Figure {
         title: format!("{} — {}", curve.title, title_of(a)),
         x_label: "t  (units of σ√(m₀/kT₀))".into(),
         y_label: curve.y_label.into(),
-        log: true,
+        axes: Axes::LogLog,
         x: (t0 / 1.3, t1 * 1.3),
         // Room for the CPY guide above the data at the anchor.
         y: log_bounds(curve.values.iter().copied().chain([2.5 * ya])),
@@ -418,7 +427,7 @@ fn instantaneous_figure(
         title: format!("Instantaneous exponent {name}ᵢ — {}", title_of(a)),
         x_label: var.into(),
         y_label: format!("{name}ᵢ"),
-        log: false,
+        axes: Axes::Linear,
         x: (0.0, x_max * 1.02),
         y: y_range,
         legend: SeriesLabelPosition::LowerLeft,
@@ -519,7 +528,7 @@ fn velocity_figure(a: &Analysis) -> Figure {
         title: format!("v_rms against mass — {}", title_of(a)),
         x_label: "mean mass m  (units of σᵈ)".into(),
         y_label: "v_rms  (units of √(kT₀/m₀))".into(),
-        log: true,
+        axes: Axes::LogLog,
         x: (m_lo, m_hi),
         y: log_bounds(c.v_rms.iter().copied().chain([2.5 * c.v_rms[end]])),
         legend: SeriesLabelPosition::LowerLeft,
@@ -561,10 +570,10 @@ pub(crate) fn draw(fig: &Figure, path: &Path) -> Result<(), AnalysisError> {
     {
         let root = BitMapBackend::with_buffer(&mut buffer, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_err(&e))?;
-        let result = if fig.log {
-            draw_log(fig, &root)
-        } else {
-            draw_linear(fig, &root)
+        let result = match fig.axes {
+            Axes::LogLog => draw_log(fig, &root),
+            Axes::Linear => draw_linear(fig, &root),
+            Axes::LogX => draw_log_x(fig, &root),
         };
         result.map_err(|e| plot_err(&e))?;
         root.present().map_err(|e| plot_err(&e))?;
@@ -618,6 +627,24 @@ fn draw_linear(fig: &Figure, root: &DrawingArea<BitMapBackend, Shift>) -> DrawRe
         .axis_desc_style((FONT, 24))
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
+        .light_line_style(WHITE.mix(0.0))
+        .bold_line_style(BLACK.mix(0.08))
+        .draw()?;
+    draw_layers(fig, &mut chart)
+}
+
+fn draw_log_x(fig: &Figure, root: &DrawingArea<BitMapBackend, Shift>) -> DrawResult {
+    let mut chart =
+        builder(fig, root).build_cartesian_2d((fig.x.0..fig.x.1).log_scale(), fig.y.0..fig.y.1)?;
+    chart
+        .configure_mesh()
+        .x_desc(&fig.x_label)
+        .y_desc(&fig.y_label)
+        .label_style((FONT, 20))
+        .axis_desc_style((FONT, 24))
+        .x_label_formatter(&|v| tick(*v))
+        .y_label_formatter(&|v| tick(*v))
+        .x_labels(12)
         .light_line_style(WHITE.mix(0.0))
         .bold_line_style(BLACK.mix(0.08))
         .draw()?;

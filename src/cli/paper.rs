@@ -9,6 +9,7 @@
 //! interrupted reproduction resumes and targets that share a system (Table I and Figs. 2–5)
 //! share its runs.
 pub mod chart;
+pub mod gas;
 pub mod preset;
 
 use std::fmt::Write as _;
@@ -24,7 +25,7 @@ use self::chart::{BLACK_LINE, Chart, PALETTE, Series};
 use self::preset::{Case, Figure, FigureKind, Guide, Scale, Target};
 use super::ensemble::{Existing, Progress, run_ensemble};
 use crate::analysis::exponents::{Analysis, DEFAULT_MIN_PARTICLES};
-use crate::analysis::plot::power_law;
+use crate::analysis::plot::{Axes, power_law};
 use crate::analysis::{AnalysisOptions, AnalyzeArgs, Ensemble, analyze, run_analyze};
 use crate::sim::Model;
 
@@ -198,6 +199,7 @@ fn draw_figure(
     let chart = match fig.kind {
         FigureKind::Energy | FigureKind::Mass => time_figure(fig, target, outcomes),
         FigureKind::ThetaI | FigureKind::ZetaI => instantaneous_figure(fig, target, outcomes),
+        FigureKind::ThetaT | FigureKind::ZetaT => gas::slope_figure(fig, target, outcomes),
         FigureKind::Exponents | FigureKind::Z => phi_figure(fig, target, outcomes),
         FigureKind::EnergyFit | FigureKind::MassFit | FigureKind::VrmsMass => {
             let case = fig.cases[0];
@@ -232,7 +234,12 @@ fn time_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> Option<Ch
     } else {
         ("mean_mass", "mean mass m  (units of σᵈ)")
     };
-    let mut chart = Chart::new(&fig.title, "t  (units of σ√(m₀/kT₀))", y_label, true);
+    let mut chart = Chart::new(
+        &fig.title,
+        "t  (units of σ√(m₀/kT₀))",
+        y_label,
+        Axes::LogLog,
+    );
     chart.legend = if energy {
         SeriesLabelPosition::LowerLeft
     } else {
@@ -346,7 +353,7 @@ fn single_case_figure(fig: &Figure, a: &Analysis, label: &str) -> Chart {
         FigureKind::MassFit => ("t  (units of σ√(m₀/kT₀))", "mean mass m  (units of σᵈ)"),
         _ => ("mean mass m  (units of σᵈ)", "v_rms  (units of √(kT₀/m₀))"),
     };
-    let mut chart = Chart::new(&fig.title, x_label, y_label, true);
+    let mut chart = Chart::new(&fig.title, x_label, y_label, Axes::LogLog);
     chart.legend = match fig.kind {
         FigureKind::MassFit => SeriesLabelPosition::UpperLeft,
         _ => SeriesLabelPosition::LowerLeft,
@@ -470,7 +477,7 @@ fn instantaneous_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> 
     } else {
         ("1/m  (units of σ⁻ᵈ)", "ζᵢ = d ln m / d ln t")
     };
-    let mut chart = Chart::new(&fig.title, x_label, y_label, false);
+    let mut chart = Chart::new(&fig.title, x_label, y_label, Axes::Linear);
     // θᵢ and ζᵢ fall with E and 1/m, so the upper right is where no data lie.
     chart.legend = SeriesLabelPosition::UpperRight;
     let (mut x_max, mut y_core): (f64, Vec<f64>) = (0.0, Vec::new());
@@ -628,7 +635,7 @@ fn phi_figure(fig: &Figure, target: &Target, outcomes: &[Outcome]) -> Option<Cha
         .map(|&c| target.cases[c].plan.sim.phi)
         .fold(0.0, f64::max);
     let dim = target.cases[fig.cases[0]].plan.sim.dim;
-    let mut chart = Chart::new(&fig.title, "packing fraction φ", "exponent", false);
+    let mut chart = Chart::new(&fig.title, "packing fraction φ", "exponent", Axes::Linear);
     let mut add = |label: &str, (points, errs): (Vec<(f64, f64)>, Vec<f64>), k: usize| {
         if !points.is_empty() {
             chart.series.push(
@@ -954,6 +961,12 @@ fn markdown(
          range.\n"
     )
     .unwrap();
+    let ics = gas::ics_table(target, outcomes);
+    if !ics.is_empty() {
+        writeln!(s, "## Granular gas: the inhomogeneous cooling state\n").unwrap();
+        s.push_str(&ics);
+        writeln!(s, "\n{}\n", gas::ICS_EXPLANATION).unwrap();
+    }
     let sensitivity = sensitivity_table(target, outcomes);
     if !sensitivity.is_empty() {
         writeln!(s, "## Granular gas: ζ against the cluster definition\n").unwrap();

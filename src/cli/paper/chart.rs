@@ -6,7 +6,7 @@ use std::path::Path;
 
 use plotters::prelude::*;
 
-use crate::analysis::plot::{Figure, Layer, draw, register_font};
+use crate::analysis::plot::{Axes, Figure, Layer, draw, register_font};
 
 /// Distinct colours for the cases (matplotlib's tab10), in order.
 pub const PALETTE: [RGBColor; 8] = [
@@ -103,8 +103,7 @@ pub struct Chart {
     pub title: String,
     pub x_label: String,
     pub y_label: String,
-    /// Log-log if true, otherwise linear axes.
-    pub log: bool,
+    pub axes: Axes,
     pub series: Vec<Series>,
     pub legend: SeriesLabelPosition,
     /// Axis ranges; computed from the series that set them where absent.
@@ -113,12 +112,12 @@ pub struct Chart {
 }
 
 impl Chart {
-    pub fn new(title: &str, x_label: &str, y_label: &str, log: bool) -> Self {
+    pub fn new(title: &str, x_label: &str, y_label: &str, axes: Axes) -> Self {
         Self {
             title: title.to_string(),
             x_label: x_label.to_string(),
             y_label: y_label.to_string(),
-            log,
+            axes,
             series: Vec::new(),
             legend: SeriesLabelPosition::UpperRight,
             x_range: None,
@@ -126,7 +125,7 @@ impl Chart {
         }
     }
 
-    fn bounds(&self, pick: impl Fn(&(f64, f64)) -> f64, with_err: bool) -> (f64, f64) {
+    fn bounds(&self, pick: impl Fn(&(f64, f64)) -> f64, with_err: bool, log: bool) -> (f64, f64) {
         let mut values = Vec::new();
         for s in self.series.iter().filter(|s| s.sets_range) {
             for (k, p) in s.points.iter().enumerate() {
@@ -139,7 +138,7 @@ impl Chart {
                 values.extend([v - e, v + e]);
             }
         }
-        let ok = |v: &&f64| v.is_finite() && (!self.log || **v > 0.0);
+        let ok = |v: &&f64| v.is_finite() && (!log || **v > 0.0);
         let lo = values
             .iter()
             .filter(ok)
@@ -151,9 +150,9 @@ impl Chart {
             .copied()
             .fold(f64::NEG_INFINITY, f64::max);
         if !(lo.is_finite() && hi.is_finite()) {
-            return if self.log { (0.1, 10.0) } else { (0.0, 1.0) };
+            return if log { (0.1, 10.0) } else { (0.0, 1.0) };
         }
-        if self.log {
+        if log {
             (lo / 1.5, hi * 1.5)
         } else {
             let pad = 0.06 * (hi - lo).max(1e-3);
@@ -189,9 +188,13 @@ impl Chart {
             title: self.title.clone(),
             x_label: self.x_label.clone(),
             y_label: self.y_label.clone(),
-            log: self.log,
-            x: self.x_range.unwrap_or_else(|| self.bounds(|p| p.0, false)),
-            y: self.y_range.unwrap_or_else(|| self.bounds(|p| p.1, true)),
+            axes: self.axes,
+            x: self
+                .x_range
+                .unwrap_or_else(|| self.bounds(|p| p.0, false, self.axes != Axes::Linear)),
+            y: self
+                .y_range
+                .unwrap_or_else(|| self.bounds(|p| p.1, true, self.axes == Axes::LogLog)),
             legend: self.legend.clone(),
             layers,
         };

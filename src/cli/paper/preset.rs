@@ -145,6 +145,10 @@ pub enum FigureKind {
     ThetaI,
     /// ζ_i against 1/m with the linear fits and their extrapolation.
     ZetaI,
+    /// θ_i against t with its plateau (the granular gas's ICS exponent).
+    ThetaT,
+    /// ζ_i against t with its plateau.
+    ZetaT,
     /// θ, ζ and ζ = d/(1 + dz) against φ.
     Exponents,
     /// z against φ.
