@@ -10,6 +10,7 @@
 //! share its runs.
 pub mod chart;
 pub mod preset;
+pub mod slurm;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -52,6 +53,10 @@ pub struct PaperArgs {
     /// Check the target and list its systems without running anything
     #[arg(long)]
     pub dry_run: bool,
+    /// Run only run I (from 0, counting the runs of the first system, then of the next, and
+    /// so on) into its usual directory, with no report: one process a run (a job array)
+    #[arg(long, value_name = "I")]
+    pub task: Option<u64>,
 }
 
 /// What one system's ensemble gave.
@@ -63,7 +68,11 @@ struct Outcome {
 }
 
 pub fn execute(args: &PaperArgs) -> anyhow::Result<()> {
+    slurm::check_flags(args)?;
     let target = preset::load(&args.target, args.scale, args.runs, args.seed)?;
+    if let Some(task) = args.task {
+        return slurm::run_task(args, &target, task);
+    }
     if args.dry_run {
         println!("{}: {} ({} scale)", target.source, target.title, args.scale);
         for case in &target.cases {
@@ -75,10 +84,7 @@ pub fn execute(args: &PaperArgs) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("out/paper-{}", args.scale)));
+    let out = slurm::out_dir(args);
     let target_dir = out.join(&target.name);
     let runs_dir = out.join("runs");
     super::run::prepare_out_dir(&target_dir, true)?;
