@@ -1,11 +1,12 @@
-//! `clump paper TARGET --task I`: the tasks of a target, run one by one, give the same runs and
-//! report as `clump paper` run in one process.
+//! `clump paper TARGET --slurm DIR` and `--task I`: the job scripts name absolute paths and
+//! are valid shell, and the array's tasks, run one by one, give the same runs and report as
+//! `clump paper` run in one process.
 
 mod common;
 
 use std::collections::BTreeMap;
 use std::path::{Path, PathBuf};
-use std::process::Output;
+use std::process::{Command, Output};
 
 use common::{clump, scratch_dir, stderr};
 
@@ -152,11 +153,19 @@ fn conflicting_flags_and_bad_tasks_are_refused_in_one_sentence() {
     let dir = scratch_dir("refused");
     let target = tiny_target(&dir);
     let out = dir.join("out");
+    let jobs = dir.join("jobs");
+    let jobs = jobs.to_str().unwrap();
     for (extra, wanted) in [
+        (vec!["--slurm", jobs, "--task", "0"], "--slurm and --task"),
+        (vec!["--slurm", jobs, "--dry-run"], "--slurm and --dry-run"),
         (vec!["--task", "0", "--dry-run"], "--task and --dry-run"),
         (
             vec!["--task", "5"],
             "--task 5 is out of range: tiny has 5 runs",
+        ),
+        (
+            vec!["--slurm", &format!("{jobs}/a b")],
+            "contains a space, quote, backslash, % or #",
         ),
     ] {
         let output = paper(&target, &out, &extra);
@@ -165,7 +174,10 @@ fn conflicting_flags_and_bad_tasks_are_refused_in_one_sentence() {
         assert_eq!(message.trim().lines().count(), 1, "one sentence: {message}");
         assert!(message.contains(wanted), "{extra:?}: {message}");
     }
-    assert!(!out.exists(), "nothing written");
+    assert!(
+        !out.exists() && !Path::new(jobs).exists(),
+        "nothing written"
+    );
 }
 
 #[test]
@@ -208,4 +220,70 @@ fn the_tasks_run_one_by_one_then_the_report_reuses_them() {
     assert_eq!(stderr(&output).matches("already done, kept").count(), 5);
     succeeded(&paper(&target, &local, &["--quiet"]), "the local run");
     same_as_local(&out, &local);
+}
+
+#[test]
+fn the_scripts_name_absolute_paths_and_are_valid_shell() {
+    let dir = scratch_dir("scripts");
+    tiny_target(&dir);
+    // Relative paths, from the scratch folder: the scripts must not depend on where they run.
+    let output = common::command()
+        .args([
+            "paper",
+            "tiny.toml",
+            "--slurm",
+            "jobs",
+            "--out",
+            "out",
+            "--runs",
+            "2",
+        ])
+        .current_dir(&dir)
+        .output()
+        .unwrap();
+    succeeded(&output, "--slurm");
+    let jobs = dir.join("jobs");
+    let exe = std::fs::canonicalize(env!("CARGO_BIN_EXE_clump")).unwrap();
+    let (exe, target, out) = (
+        exe.to_str().unwrap(),
+        dir.join("tiny.toml"),
+        dir.join("out"),
+    );
+    let printed = stdout(&output);
+    for file in ["runs.sbatch", "report.sbatch", "submit.sh"] {
+        assert!(
+            printed.contains(&format!("wrote {}: ", jobs.join(file).display())),
+            "{printed}"
+        );
+        let check = Command::new("bash")
+            .arg("-n")
+            .arg(jobs.join(file))
+            .output()
+            .unwrap();
+        succeeded(&check, &format!("bash -n {file}"));
+    }
+    assert!(
+        printed.ends_with(&format!(
+            "submit with: bash {}\n",
+            jobs.join("submit.sh").display()
+        )),
+        "{printed}"
+    );
+    assert!(jobs.join("logs").is_dir());
+    let command = format!(
+        "exec {exe} paper {} --scale quick --out {} --seed 1 --runs 2",
+        target.display(),
+        out.display()
+    );
+    let runs = text(&jobs.join("runs.sbatch"));
+    assert!(runs.contains("\n#SBATCH --array=0-3\n"), "{runs}");
+    assert!(
+        runs.contains(&format!("\n{command} --task \"$SLURM_ARRAY_TASK_ID\"\n")),
+        "{runs}"
+    );
+    assert!(
+        text(&jobs.join("report.sbatch")).ends_with(&format!("\n{command}\n")),
+        "report.sbatch"
+    );
+    assert!(!out.exists(), "nothing ran");
 }

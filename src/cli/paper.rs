@@ -53,8 +53,13 @@ pub struct PaperArgs {
     /// Check the target and list its systems without running anything
     #[arg(long)]
     pub dry_run: bool,
+    /// Run nothing; write a SLURM job array of the runs (DIR/runs.sbatch), the report job
+    /// (DIR/report.sbatch) and DIR/submit.sh, which submits both
+    #[arg(long, value_name = "DIR")]
+    pub slurm: Option<PathBuf>,
     /// Run only run I (from 0, counting the runs of the first system, then of the next, and
-    /// so on) into its usual directory, with no report: one process a run (a job array)
+    /// so on) into its usual directory, with no report: the flag each task of --slurm's job
+    /// array runs with
     #[arg(long, value_name = "I")]
     pub task: Option<u64>,
 }
@@ -70,6 +75,9 @@ struct Outcome {
 pub fn execute(args: &PaperArgs) -> anyhow::Result<()> {
     slurm::check_flags(args)?;
     let target = preset::load(&args.target, args.scale, args.runs, args.seed)?;
+    if let Some(dir) = &args.slurm {
+        return slurm::write(args, &target, dir);
+    }
     if let Some(task) = args.task {
         return slurm::run_task(args, &target, task);
     }
