@@ -1,14 +1,22 @@
-//! `clump paper TARGET --slurm DIR` and `--task I`: the job scripts name absolute paths and
-//! are valid shell, and the array's tasks, run one by one, give the same runs and report as
-//! `clump paper` run in one process.
+//! `clump paper TARGET --slurm DIR` and `--task I`: the job scripts, submitted to a real
+//! single-node SLURM that this test starts (a private munged, slurmctld and slurmd, on ports of
+//! their own), give the same runs and report as `clump paper` run in one process; and the array's
+//! tasks run one by one without SLURM do too.
+//!
+//! The SLURM test needs the Debian packages slurm-wlm and munge and root (slurmd runs a job as
+//! its user): without them it is skipped here and fails under CI (`common::skip`).
 
 mod common;
 
 use std::collections::BTreeMap;
+use std::net::TcpListener;
 use std::path::{Path, PathBuf};
-use std::process::{Command, Output};
+use std::process::{Child, Command, Output, Stdio};
+use std::time::{Duration, Instant};
 
 use common::{clump, scratch_dir, stderr};
+
+const SLURM_PACKAGES: &str = "slurm-wlm munge";
 
 /// Two systems of a few thousand particles, five runs in all: well under a second of work.
 const TINY: &str = r#"
@@ -286,4 +294,373 @@ fn the_scripts_name_absolute_paths_and_are_valid_shell() {
         "report.sbatch"
     );
     assert!(!out.exists(), "nothing ran");
+}
+
+/// A private single-node SLURM: munged, slurmctld and slurmd with their files in one folder,
+/// stopped (and their jobs cancelled) when dropped, on failure too.
+struct Cluster {
+    dir: PathBuf,
+    conf: PathBuf,
+    daemons: Vec<(&'static str, Child)>,
+}
+
+/// The programs the test needs, as absolute paths (the daemons live in /usr/sbin, which a
+/// user's PATH may lack), or the first one missing.
+fn programs() -> Result<BTreeMap<&'static str, PathBuf>, &'static str> {
+    let path = std::env::var("PATH").unwrap_or_default();
+    let dirs: Vec<PathBuf> = std::env::split_paths(&path)
+        .chain(["/usr/sbin", "/usr/bin", "/sbin", "/bin"].map(PathBuf::from))
+        .collect();
+    let mut found = BTreeMap::new();
+    for name in [
+        "munged",
+        "slurmctld",
+        "slurmd",
+        "sbatch",
+        "squeue",
+        "sinfo",
+        "scancel",
+    ] {
+        let path = dirs
+            .iter()
+            .map(|d| d.join(name))
+            .find(|p| p.is_file())
+            .ok_or(name)?;
+        found.insert(name, path);
+    }
+    Ok(found)
+}
+
+fn is_root() -> bool {
+    // SAFETY: geteuid has no preconditions and cannot fail.
+    unsafe { libc::geteuid() == 0 }
+}
+
+/// A TCP port that nothing listens on now.
+fn free_port(taken: &[u16]) -> u16 {
+    loop {
+        let listener = TcpListener::bind("0.0.0.0:0").unwrap();
+        let port = listener.local_addr().unwrap().port();
+        if !taken.contains(&port) {
+            return port;
+        }
+    }
+}
+
+impl Cluster {
+    fn start(programs: &BTreeMap<&'static str, PathBuf>) -> Self {
+        // Under /tmp rather than the target folder: slurmd and munged make Unix sockets here,
+        // whose paths must stay short (108 bytes).
+        let dir = PathBuf::from(format!("/tmp/clump-slurm-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        for sub in ["", "state", "spool"] {
+            std::fs::create_dir_all(dir.join(sub)).unwrap();
+        }
+        use std::os::unix::fs::PermissionsExt as _;
+        // munged wants its socket's folder searchable by all and its key readable by itself.
+        std::fs::set_permissions(&dir, std::fs::Permissions::from_mode(0o755)).unwrap();
+        let mut key = vec![0u8; 1024];
+        use std::io::Read as _;
+        std::fs::File::open("/dev/urandom")
+            .unwrap()
+            .read_exact(&mut key)
+            .unwrap();
+        let key_file = dir.join("munge.key");
+        std::fs::write(&key_file, key).unwrap();
+        std::fs::set_permissions(&key_file, std::fs::Permissions::from_mode(0o600)).unwrap();
+
+        let host = std::fs::read_to_string("/proc/sys/kernel/hostname")
+            .map(|h| h.trim().split('.').next().unwrap_or("").to_string())
+            .unwrap_or_default();
+        assert!(!host.is_empty(), "this machine has no hostname");
+        let cpus = std::thread::available_parallelism().map_or(1, |n| n.get());
+        let ctld_port = free_port(&[]);
+        let slurmd_port = free_port(&[ctld_port]);
+        let d = dir.display();
+        let conf = dir.join("slurm.conf");
+        std::fs::write(
+            &conf,
+            format!(
+                "ClusterName=clumptest
+SlurmctldHost={host}(127.0.0.1)
+SlurmctldPort={ctld_port}
+SlurmdPort={slurmd_port}
+SlurmUser=root
+SlurmdUser=root
+AuthType=auth/munge
+CredType=cred/munge
+AuthInfo=socket={d}/munge.socket
+StateSaveLocation={d}/state
+SlurmdSpoolDir={d}/spool
+SlurmctldPidFile={d}/slurmctld.pid
+SlurmdPidFile={d}/slurmd.pid
+SlurmctldLogFile={d}/slurmctld.log
+SlurmdLogFile={d}/slurmd.log
+ProctrackType=proctrack/linuxproc
+TaskPlugin=task/none
+JobAcctGatherType=jobacct_gather/none
+AccountingStorageType=accounting_storage/none
+JobCompType=jobcomp/none
+SelectType=select/cons_tres
+SelectTypeParameters=CR_CPU
+SchedulerParameters=batch_sched_delay=0
+MpiDefault=none
+ReturnToService=2
+SlurmdParameters=config_overrides
+MailProg=/bin/true
+NodeName={host} NodeAddr=127.0.0.1 CPUs={cpus} State=UNKNOWN
+PartitionName=clumptest Nodes={host} Default=YES MaxTime=INFINITE State=UP
+"
+            ),
+        )
+        .unwrap();
+        let mut cluster = Cluster {
+            dir: dir.clone(),
+            conf,
+            daemons: Vec::new(),
+        };
+        cluster.daemon(
+            "munged",
+            Command::new(&programs["munged"]).args([
+                "--foreground",
+                &format!("--socket={d}/munge.socket"),
+                &format!("--key-file={d}/munge.key"),
+                &format!("--log-file={d}/munged.log"),
+                &format!("--pid-file={d}/munged.pid"),
+                &format!("--seed-file={d}/munged.seed"),
+            ]),
+        );
+        cluster.wait_for("munged's socket", Duration::from_secs(20), |c| {
+            c.dir.join("munge.socket").exists()
+        });
+        let mut ctld = Command::new(&programs["slurmctld"]);
+        ctld.args(["-D", "-i"]);
+        cluster.daemon("slurmctld", &mut ctld);
+        let mut slurmd = Command::new(&programs["slurmd"]);
+        slurmd.arg("-D");
+        cluster.daemon("slurmd", &mut slurmd);
+        let sinfo = programs["sinfo"].clone();
+        cluster.wait_for("the node to be idle", Duration::from_secs(60), |c| {
+            let o = c.command(&sinfo).args(["-h", "-N", "-o", "%T"]).output();
+            o.is_ok_and(|o| String::from_utf8_lossy(&o.stdout).trim() == "idle")
+        });
+        cluster
+    }
+
+    /// `program` with this cluster's configuration.
+    fn command(&self, program: impl AsRef<std::ffi::OsStr>) -> Command {
+        let mut command = Command::new(program);
+        command.env("SLURM_CONF", &self.conf);
+        command
+    }
+
+    fn daemon(&mut self, name: &'static str, command: &mut Command) {
+        let log = std::fs::File::create(self.dir.join(format!("{name}.out"))).unwrap();
+        let child = command
+            .env("SLURM_CONF", &self.conf)
+            .stdin(Stdio::null())
+            .stdout(log.try_clone().unwrap())
+            .stderr(log)
+            .spawn()
+            .unwrap_or_else(|e| panic!("{name} does not start: {e}"));
+        self.daemons.push((name, child));
+    }
+
+    /// Waits until `ready`, failing with the daemons' logs if one has exited or `timeout`
+    /// has passed.
+    fn wait_for(&mut self, what: &str, timeout: Duration, ready: impl Fn(&Self) -> bool) {
+        let started = Instant::now();
+        while !ready(self) {
+            let exited = self
+                .daemons
+                .iter_mut()
+                .find_map(|(name, child)| Some((*name, child.try_wait().unwrap()?)));
+            if let Some((name, status)) = exited {
+                panic!("{name} exited ({status}) before {what}:\n{}", self.logs());
+            }
+            assert!(
+                started.elapsed() < timeout,
+                "no {what} after {timeout:?}:\n{}",
+                self.logs()
+            );
+            std::thread::sleep(Duration::from_millis(100));
+        }
+    }
+
+    /// The end of each daemon's output and log, for failure messages.
+    fn logs(&self) -> String {
+        let mut s = String::new();
+        for file in [
+            "munged.out",
+            "munged.log",
+            "slurmctld.out",
+            "slurmctld.log",
+            "slurmd.out",
+            "slurmd.log",
+        ] {
+            let text = std::fs::read_to_string(self.dir.join(file)).unwrap_or_default();
+            let lines: Vec<&str> = text.lines().collect();
+            let tail = lines[lines.len().saturating_sub(15)..].join("\n");
+            s.push_str(&format!("--- {file}\n{tail}\n"));
+        }
+        s
+    }
+}
+
+impl Drop for Cluster {
+    fn drop(&mut self) {
+        // Cancel what is left (the cluster is ours alone), give the jobs a moment to go, then
+        // stop the daemons: TERM, and KILL whatever still runs after ten seconds.
+        if let Ok(programs) = programs() {
+            let _ = self
+                .command(&programs["scancel"])
+                .args(["--full", "--user", "root"])
+                .output();
+            let started = Instant::now();
+            while started.elapsed() < Duration::from_secs(10) {
+                let left = self.command(&programs["squeue"]).args(["-h"]).output();
+                if !left.is_ok_and(|o| o.status.success() && o.stdout.is_empty()) {
+                    std::thread::sleep(Duration::from_millis(200));
+                } else {
+                    break;
+                }
+            }
+        }
+        for (_, child) in self.daemons.iter().rev() {
+            // SAFETY: kill(2) with a child's pid, which is not reaped before the wait below.
+            unsafe { libc::kill(child.id() as libc::pid_t, libc::SIGTERM) };
+        }
+        let started = Instant::now();
+        for (_, child) in self.daemons.iter_mut().rev() {
+            while child.try_wait().ok().flatten().is_none()
+                && started.elapsed() < Duration::from_secs(10)
+            {
+                std::thread::sleep(Duration::from_millis(50));
+            }
+            let _ = child.kill();
+            let _ = child.wait();
+        }
+        if std::thread::panicking() {
+            eprintln!(
+                "the SLURM daemons' files are kept in {}",
+                self.dir.display()
+            );
+        } else {
+            let _ = std::fs::remove_dir_all(&self.dir);
+        }
+    }
+}
+
+#[test]
+fn a_target_submitted_to_slurm_gives_the_runs_and_report_of_a_local_run() {
+    const TEST: &str = "a_target_submitted_to_slurm_gives_the_runs_and_report_of_a_local_run";
+    let programs = match programs() {
+        Ok(p) => p,
+        Err(missing) => {
+            return common::skip(TEST, &format!("{missing} is not installed"), SLURM_PACKAGES);
+        }
+    };
+    if !is_root() {
+        return common::skip(
+            TEST,
+            "it must run as root (slurmd starts the jobs as their user, here root)",
+            SLURM_PACKAGES,
+        );
+    }
+    let started = Instant::now();
+    let cluster = Cluster::start(&programs);
+    let up = started.elapsed();
+
+    let dir = scratch_dir("submitted");
+    let target = tiny_target(&dir);
+    let (out, jobs, local) = (dir.join("out"), dir.join("jobs"), dir.join("local"));
+    let output = paper(&target, &out, &["--slurm", jobs.to_str().unwrap()]);
+    succeeded(&output, "--slurm");
+    let submit = jobs.join("submit.sh");
+    assert!(
+        stdout(&output).contains(&format!("submit with: bash {}", submit.display())),
+        "{}",
+        stdout(&output)
+    );
+    let output = cluster.command("bash").arg(&submit).output().unwrap();
+    succeeded(&output, "submit.sh");
+    let said = stdout(&output);
+    let array = said
+        .strip_prefix("runs: job array ")
+        .and_then(|s| s.split_whitespace().next())
+        .unwrap_or_else(|| panic!("no job id in: {said}"))
+        .to_string();
+
+    // Wait for the queue to empty, and fail at once if a task failed: the report then waits
+    // for ever (DependencyNeverSatisfied).
+    let submitted = Instant::now();
+    let squeue = programs["squeue"].clone();
+    let md = out.join("tiny.md");
+    let jobs_logs = jobs.join("logs");
+    let logs = |c: &Cluster| {
+        let mut s = c.logs();
+        for entry in std::fs::read_dir(&jobs_logs).into_iter().flatten() {
+            let path = entry.unwrap().path();
+            s.push_str(&format!("--- {}\n{}\n", path.display(), text(&path)));
+        }
+        s
+    };
+    loop {
+        let queue = cluster
+            .command(&squeue)
+            .args(["-h", "-o", "%i %T %r"])
+            .output()
+            .unwrap();
+        let queue = stdout(&queue);
+        if queue.contains("DependencyNeverSatisfied") {
+            panic!("a task of the array failed:\n{queue}\n{}", logs(&cluster));
+        }
+        if queue.trim().is_empty() {
+            break;
+        }
+        if submitted.elapsed() > Duration::from_secs(300) {
+            panic!(
+                "the jobs did not finish in 5 minutes:\n{queue}\n{}",
+                logs(&cluster)
+            );
+        }
+        std::thread::sleep(Duration::from_millis(200));
+    }
+    let ran = submitted.elapsed();
+    assert!(md.is_file(), "no report:\n{}", logs(&cluster));
+    // The jobs are done: stop the daemons before the local run.
+    drop(cluster);
+
+    // Each task ran its run (its log says so); the report job ran none and kept all five.
+    for task in 0..5 {
+        let log = text(&jobs_logs.join(format!("{array}_{task}.out")));
+        assert!(log.contains(&format!("task {task} of 5: ")), "{log}");
+        assert!(!log.contains("already done"), "{log}");
+    }
+    let report_log = std::fs::read_dir(&jobs_logs)
+        .unwrap()
+        .map(|e| e.unwrap().path())
+        .find(|p| {
+            p.file_name()
+                .unwrap()
+                .to_str()
+                .unwrap()
+                .starts_with("report-")
+        })
+        .expect("the report job's log");
+    let report_log = text(&report_log);
+    assert_eq!(
+        report_log.matches("already done, kept").count(),
+        5,
+        "{report_log}"
+    );
+
+    let output = paper(&target, &local, &["--quiet"]);
+    succeeded(&output, "the local clump paper");
+    same_as_local(&out, &local);
+    eprintln!(
+        "SLURM up in {:.1} s; the array and the report ran in {:.1} s",
+        up.as_secs_f64(),
+        ran.as_secs_f64()
+    );
 }

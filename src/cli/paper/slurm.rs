@@ -10,7 +10,7 @@
 //! over the same OUT, which finds every run finished and only analyses them.
 //!
 //! Everything that decides the scripts' text is a pure function of [`Batch`], so that it is
-//! tested here without SLURM.
+//! tested here without SLURM; `tests/slurm.rs` submits them to a real one.
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
 
