@@ -11,6 +11,7 @@
 pub mod chart;
 pub mod gas;
 pub mod preset;
+pub mod slurm;
 
 use std::fmt::Write as _;
 use std::path::{Path, PathBuf};
@@ -53,6 +54,15 @@ pub struct PaperArgs {
     /// Check the target and list its systems without running anything
     #[arg(long)]
     pub dry_run: bool,
+    /// Run nothing; write a SLURM job array of the runs (DIR/runs.sbatch), the report job
+    /// (DIR/report.sbatch) and DIR/submit.sh, which submits both
+    #[arg(long, value_name = "DIR")]
+    pub slurm: Option<PathBuf>,
+    /// Run only run I (from 0, counting the runs of the first system, then of the next, and
+    /// so on) into its usual directory, with no report: the flag each task of --slurm's job
+    /// array runs with
+    #[arg(long, value_name = "I")]
+    pub task: Option<u64>,
 }
 
 /// What one system's ensemble gave.
@@ -64,7 +74,14 @@ struct Outcome {
 }
 
 pub fn execute(args: &PaperArgs) -> anyhow::Result<()> {
+    slurm::check_flags(args)?;
     let target = preset::load(&args.target, args.scale, args.runs, args.seed)?;
+    if let Some(dir) = &args.slurm {
+        return slurm::write(args, &target, dir);
+    }
+    if let Some(task) = args.task {
+        return slurm::run_task(args, &target, task);
+    }
     if args.dry_run {
         println!("{}: {} ({} scale)", target.source, target.title, args.scale);
         for case in &target.cases {
@@ -76,10 +93,7 @@ pub fn execute(args: &PaperArgs) -> anyhow::Result<()> {
         }
         return Ok(());
     }
-    let out = args
-        .out
-        .clone()
-        .unwrap_or_else(|| PathBuf::from(format!("out/paper-{}", args.scale)));
+    let out = slurm::out_dir(args);
     let target_dir = out.join(&target.name);
     let runs_dir = out.join("runs");
     super::run::prepare_out_dir(&target_dir, true)?;
