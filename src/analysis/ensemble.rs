@@ -274,12 +274,20 @@ pub(crate) fn write_csv(
         path: path.to_path_buf(),
         source,
     };
-    let mut writer = csv::Writer::from_path(path).map_err(|e| io_err(e.into()))?;
+    // Written beside and renamed into place, so that a reader never sees half a table, even
+    // where several slices of one ensemble (a job array's tasks) write its ensemble.csv at
+    // once: the last one to finish wins whole.
+    let mut partial = path.as_os_str().to_owned();
+    partial.push(format!(".partial-{}", std::process::id()));
+    let partial = PathBuf::from(partial);
+    let mut writer = csv::Writer::from_path(&partial).map_err(|e| io_err(e.into()))?;
     writer.write_record(header).map_err(|e| io_err(e.into()))?;
     for row in rows {
         writer.write_record(row).map_err(|e| io_err(e.into()))?;
     }
-    writer.flush().map_err(io_err)
+    writer.flush().map_err(io_err)?;
+    drop(writer);
+    fs::rename(&partial, path).map_err(io_err)
 }
 
 fn column_index(columns: &[String], name: &str) -> Option<usize> {

@@ -84,8 +84,8 @@ pub fn run_task(args: &PaperArgs, target: &Target, task: u64) -> anyhow::Result<
         );
     }
     let progress = Progress::new(1, args.quiet);
-    // `run_ensemble` also writes the case's ensemble.csv over this one run; the report job
-    // writes it again over all of them.
+    // `run_ensemble` also writes the case's ensemble.csv over this one run (whole, by a
+    // rename); the report job writes it again over all of them.
     let result = run_ensemble(
         &case.plan,
         &dir,
