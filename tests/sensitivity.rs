@@ -160,10 +160,28 @@ fn analyze_reports_zeta_for_every_cluster_definition() {
         // The variants share their noise, so the shift is far better known than ζ itself.
         assert!(value(i, "shift_err") < value(i, "zeta_err"));
     }
+    // The plateau exponent moves the same way over the baseline's plateau.
+    let zeta_ics = report
+        .ics
+        .zeta_ics
+        .expect("the synthetic mass has a plateau");
+    assert!((value(0, "zeta_ics") - zeta_ics).abs() < 1e-12);
+    for i in [1, 2] {
+        assert!(value(i, "zeta_ics_shift").abs() < 1e-9);
+    }
+    for (i, p) in [(3, 1.1), (4, 0.9)] {
+        let expected = (p - 1.0) * zeta_ics;
+        let shift = value(i, "zeta_ics_shift");
+        assert!(
+            (shift - expected).abs() < 0.01,
+            "ζ_ics shift {shift} against {expected}"
+        );
+        assert!(value(i, "zeta_ics_shift_err") < value(i, "zeta_ics_err"));
+    }
     let csv = fs::read_to_string(dir.join("analysis/sensitivity.csv")).unwrap();
-    assert!(
-        csv.starts_with("column,phi_c_factor,cell_factor,zeta,zeta_err,zeta_sys,shift,shift_err\n")
-    );
+    assert!(csv.starts_with(
+        "column,phi_c_factor,cell_factor,zeta,zeta_err,zeta_sys,shift,shift_err,zeta_ics,zeta_ics_err,zeta_ics_shift,zeta_ics_shift_err\n"
+    ));
     assert_eq!(csv.lines().count(), 6);
 }
 

@@ -51,6 +51,13 @@ pub struct AnalyzeArgs {
     /// Relative half-width of the band in which a plateau's local slopes stay (θ_ics, ζ_ics).
     #[arg(long, default_value_t = DEFAULT_PLATEAU_BAND, value_name = "FRACTION")]
     pub plateau_band: f64,
+    /// Measure θ_ics over exactly the samples with t in this range instead of the automatic
+    /// plateau.
+    #[arg(long, value_name = "TMIN,TMAX")]
+    pub theta_ics_time: Option<Interval>,
+    /// Measure ζ_ics over exactly the samples with t in this range.
+    #[arg(long, value_name = "TMIN,TMAX")]
+    pub zeta_ics_time: Option<Interval>,
     /// Write the tables and exponents.json but no PNG figures.
     #[arg(long)]
     pub no_plots: bool,
@@ -71,6 +78,8 @@ impl AnalyzeArgs {
             min_particles: DEFAULT_MIN_PARTICLES,
             fit_span: DEFAULT_FIT_SPAN,
             plateau_band: DEFAULT_PLATEAU_BAND,
+            theta_ics_time: None,
+            zeta_ics_time: None,
             no_plots: false,
         }
     }
@@ -103,6 +112,8 @@ impl AnalyzeArgs {
             min_particles: self.min_particles,
             fit_span: self.fit_span,
             plateau_band: self.plateau_band,
+            theta_plateau: self.theta_ics_time,
+            zeta_plateau: self.zeta_ics_time,
         })
     }
 }
@@ -184,17 +195,21 @@ fn print_summary(r: &ExponentReport, out: &Path) {
     );
     print_plateaus(r);
     if let Some(s) = &r.sensitivity {
-        println!("zeta by cluster definition (same fit samples as above):");
+        println!("zeta by cluster definition (same fit samples and plateau as above):");
         let opt = |v: Option<f64>| v.map_or("-".to_string(), |v| format!("{v:.4}"));
         for v in &s.variants {
             match &v.error {
                 None => println!(
-                    "  {:<22} zeta = {} ± {}   shift = {} ± {}",
+                    "  {:<22} zeta = {} ± {}   shift = {} ± {}   zeta_ics = {} ± {}   shift = {} ± {}",
                     v.column,
                     opt(v.zeta),
                     opt(v.zeta_err),
                     opt(v.shift),
-                    opt(v.shift_err)
+                    opt(v.shift_err),
+                    opt(v.zeta_ics),
+                    opt(v.zeta_ics_err),
+                    opt(v.zeta_ics_shift),
+                    opt(v.zeta_ics_shift_err)
                 ),
                 Some(e) => println!("  {:<22} no fit: {e}", v.column),
             }

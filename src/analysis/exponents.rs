@@ -122,6 +122,9 @@ pub struct AnalysisOptions {
     pub fit_span: f64,
     /// Relative half-width of the band of a plateau's local slopes ([`super::ics`]).
     pub plateau_band: f64,
+    /// Plateaus over these times instead of the automatic ones.
+    pub theta_plateau: Option<Interval>,
+    pub zeta_plateau: Option<Interval>,
 }
 
 impl Default for AnalysisOptions {
@@ -134,6 +137,8 @@ impl Default for AnalysisOptions {
             min_particles: DEFAULT_MIN_PARTICLES,
             fit_span: DEFAULT_FIT_SPAN,
             plateau_band: super::ics::DEFAULT_PLATEAU_BAND,
+            theta_plateau: None,
+            zeta_plateau: None,
         }
     }
 }

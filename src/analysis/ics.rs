@@ -37,7 +37,7 @@ use serde::Serialize;
 use super::AnalysisError;
 use super::ensemble::Ensemble;
 use super::exponents::{
-    AnalysisOptions, Prepared, THETA_MAX_ENERGY, ZETA_MIN_MASS_FACTOR, jackknife_error,
+    AnalysisOptions, Interval, Prepared, THETA_MAX_ENERGY, ZETA_MIN_MASS_FACTOR, jackknife_error,
 };
 use super::fit::fit_line;
 
@@ -148,6 +148,7 @@ impl IcsExponents {
                 && p.n_particles[i] >= opts.min_particles
         };
         let n = p.full.t.len();
+        let defined_all = |q: Quantity| (0..n).map(|i| defined(i, q)).collect::<Vec<bool>>();
         // Haff's law and the scaling regimes come after the initial transient: E ≤ 1/2, the
         // extrapolation's own rule (t ≳ 0.4 t₀ in Haff's law).
         let theta_ok: Vec<bool> = (0..n)
@@ -182,18 +183,38 @@ impl IcsExponents {
             ),
             None => "the first sample with a complete window".into(),
         };
-        let theta = plateau(
-            p,
-            Quantity::Energy,
-            &theta_ok,
-            peak.unwrap_or(0),
-            band,
-            theta_regime,
-            &theta_start,
-        );
+        let theta = match opts.theta_plateau {
+            Some(range) => fixed_plateau(
+                p,
+                Quantity::Energy,
+                &defined_all(Quantity::Energy),
+                range,
+                band,
+                theta_regime,
+                "--theta-ics-time",
+            ),
+            None => plateau(
+                p,
+                Quantity::Energy,
+                &theta_ok,
+                peak.unwrap_or(0),
+                band,
+                theta_regime,
+                &theta_start,
+            ),
+        };
         let zeta_regime = if gas { "clustering" } else { "aggregation" };
-        let zeta = match onset {
-            Some(o) => plateau(
+        let zeta = match (opts.zeta_plateau, onset) {
+            (Some(range), _) => fixed_plateau(
+                p,
+                Quantity::Mass,
+                &defined_all(Quantity::Mass),
+                range,
+                band,
+                zeta_regime,
+                "--zeta-ics-time",
+            ),
+            (None, Some(o)) => plateau(
                 p,
                 Quantity::Mass,
                 &zeta_ok,
@@ -205,7 +226,7 @@ impl IcsExponents {
                     p.full.t[o]
                 ),
             ),
-            None => Err(format!(
+            (None, None) => Err(format!(
                 "the mean mass does not stay above {ZETA_MIN_MASS_FACTOR} m(0) = {:.4} to the end",
                 ZETA_MIN_MASS_FACTOR * p.m0
             )),
@@ -319,10 +340,7 @@ fn plateau(
     regime: &str,
     search_start: &str,
 ) -> Result<Plateau, String> {
-    let (name, s, sigma) = match q {
-        Quantity::Energy => ("θ", &p.local.theta_i, &p.sigma_theta),
-        Quantity::Mass => ("ζ", &p.local.zeta_i, &p.sigma_zeta),
-    };
+    let (name, s, sigma) = slopes(p, q);
     let u: Vec<f64> = p.full.t.iter().map(|t| t.ln()).collect();
     let min_len = MIN_PLATEAU_DECADES * std::f64::consts::LN_10;
     let (a, b) = longest_flat(&u, s, sigma, allowed, from, band, min_len).ok_or_else(|| {
@@ -332,32 +350,6 @@ fn plateau(
             100.0 * band
         )
     })?;
-    let sign = if q == Quantity::Energy { -1.0 } else { 1.0 };
-    let log_y = |series: &super::exponents::Series| -> Vec<f64> {
-        match q {
-            Quantity::Energy => series.e.iter().map(|v| v.ln()).collect(),
-            Quantity::Mass => series.m.iter().map(|v| v.ln()).collect(),
-        }
-    };
-    let slope = |series: &super::exponents::Series, lo: usize, hi: usize| {
-        let y = log_y(series);
-        fit_line(&u[lo..=hi], &y[lo..=hi]).map(|f| (sign * f.slope, f.slope_err))
-    };
-    let (value, ls_err) =
-        slope(&p.full, a, b).ok_or_else(|| format!("the {name} plateau has no spread in t"))?;
-    let err = if p.jack.len() >= 2 {
-        let xs: Option<Vec<f64>> = p.jack.iter().map(|j| slope(j, a, b).map(|v| v.0)).collect();
-        xs.map_or(f64::NAN, |xs| jackknife_error(&xs))
-    } else {
-        ls_err
-    };
-    let w = p.window_points;
-    let sys = [(a + w, b), (a, b.saturating_sub(w))]
-        .iter()
-        .filter(|(lo, hi)| hi > lo && hi - lo >= 2)
-        .filter_map(|&(lo, hi)| slope(&p.full, lo, hi))
-        .map(|(v, _)| (v - value).abs())
-        .fold(0.0, f64::max);
     let first_allowed = (from..allowed.len()).find(|&i| allowed[i]);
     let start = if Some(a) == first_allowed {
         search_start.to_string()
@@ -378,6 +370,79 @@ fn plateau(
     } else {
         format!("the last sample with a defined {name}_i")
     };
+    measure(p, q, (a, b), band, regime, start, end)
+}
+
+/// The plateau over the samples with t in `range`, as a flag gives it (and as the cluster
+/// sensitivity fits every definition over its baseline's plateau).
+fn fixed_plateau(
+    p: &Prepared,
+    q: Quantity,
+    defined: &[bool],
+    range: Interval,
+    band: f64,
+    regime: &str,
+    flag: &str,
+) -> Result<Plateau, String> {
+    let (name, ..) = slopes(p, q);
+    let inside: Vec<usize> = (0..p.full.t.len())
+        .filter(|&i| p.full.t[i] >= range.lo && p.full.t[i] <= range.hi)
+        .collect();
+    let (Some(&a), Some(&b)) = (inside.first(), inside.last()) else {
+        return Err(format!("{flag} {},{} holds no sample", range.lo, range.hi));
+    };
+    if b < a + 2 || !(a..=b).all(|i| defined[i]) {
+        return Err(format!(
+            "{flag} {},{} needs three or more samples, each with a defined {name}_i",
+            range.lo, range.hi
+        ));
+    }
+    measure(p, q, (a, b), band, regime, flag.into(), flag.into())
+}
+
+/// θ_i or ζ_i with its smoothed pointwise errors, and its name.
+fn slopes(p: &Prepared, q: Quantity) -> (&'static str, &[f64], &[f64]) {
+    match q {
+        Quantity::Energy => ("θ", &p.local.theta_i, &p.sigma_theta),
+        Quantity::Mass => ("ζ", &p.local.zeta_i, &p.sigma_zeta),
+    }
+}
+
+/// The plateau exponent over rows a..=b, with its jackknife and range errors.
+fn measure(
+    p: &Prepared,
+    q: Quantity,
+    (a, b): (usize, usize),
+    band: f64,
+    regime: &str,
+    start: String,
+    end: String,
+) -> Result<Plateau, String> {
+    let (name, ..) = slopes(p, q);
+    let u: Vec<f64> = p.full.t.iter().map(|t| t.ln()).collect();
+    let sign = if q == Quantity::Energy { -1.0 } else { 1.0 };
+    let slope = |series: &super::exponents::Series, lo: usize, hi: usize| {
+        let y: Vec<f64> = match q {
+            Quantity::Energy => series.e[lo..=hi].iter().map(|v| v.ln()).collect(),
+            Quantity::Mass => series.m[lo..=hi].iter().map(|v| v.ln()).collect(),
+        };
+        fit_line(&u[lo..=hi], &y).map(|f| (sign * f.slope, f.slope_err))
+    };
+    let (value, ls_err) =
+        slope(&p.full, a, b).ok_or_else(|| format!("the {name} plateau has no spread in t"))?;
+    let err = if p.jack.len() >= 2 {
+        let xs: Option<Vec<f64>> = p.jack.iter().map(|j| slope(j, a, b).map(|v| v.0)).collect();
+        xs.map_or(f64::NAN, |xs| jackknife_error(&xs))
+    } else {
+        ls_err
+    };
+    let w = p.window_points;
+    let sys = [(a + w, b), (a, b.saturating_sub(w))]
+        .iter()
+        .filter(|(lo, hi)| hi > lo && hi - lo >= 2)
+        .filter_map(|&(lo, hi)| slope(&p.full, lo, hi))
+        .map(|(v, _)| (v - value).abs())
+        .fold(0.0, f64::max);
     Ok(Plateau {
         value,
         err,

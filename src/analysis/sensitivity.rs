@@ -1,4 +1,4 @@
-//! How ζ of the granular gas moves with the cluster definition.
+//! How ζ (and ζ_ics) of the granular gas move with the cluster definition.
 //!
 //! A GGM run writes `clusters.csv` next to `timeseries.csv`: the mean cluster mass at the same
 //! sample times under the run's own definition and under φ_c × 0.8, × 1.2 and the grid cell
@@ -42,9 +42,18 @@ pub struct Variant {
     pub shift: Option<f64>,
     /// Jackknife error of the shift (absent for one run).
     pub shift_err: Option<f64>,
+    /// ζ_ics over the baseline's plateau (absent where the baseline has none), its shift
+    /// from the run's own definition and the jackknife error of that.
+    pub zeta_ics: Option<f64>,
+    pub zeta_ics_err: Option<f64>,
+    pub zeta_ics_shift: Option<f64>,
+    pub zeta_ics_shift_err: Option<f64>,
     #[serde(skip_serializing_if = "Option::is_none")]
     pub error: Option<String>,
 }
+
+/// ζ and ζ_ics of one leave-one-run-out sample.
+type LeftOut = (f64, Option<f64>);
 
 /// The sensitivity of `baseline` (the analysis of `ens`) to the cluster definition, or `None`
 /// when not every run has a `clusters.csv` (aggregation, or runs of older versions).
@@ -103,8 +112,17 @@ pub fn cluster_sensitivity(
         lo: r.t_min * (1.0 - TIME_TOLERANCE),
         hi: r.t_max * (1.0 + TIME_TOLERANCE),
     };
+    let widen = |lo: f64, hi: f64| Interval {
+        lo: lo * (1.0 - TIME_TOLERANCE),
+        hi: hi * (1.0 + TIME_TOLERANCE),
+    };
     let fixed = AnalysisOptions {
         zeta: RangeSelect::Time(range),
+        zeta_plateau: baseline
+            .ics
+            .zeta_ics_range
+            .as_ref()
+            .map(|p| widen(p.t_min, p.t_max)),
         ..opts.clone()
     };
     let ensembles: Vec<Ensemble> = per_variant
@@ -118,9 +136,9 @@ pub fn cluster_sensitivity(
         .iter()
         .map(|e| analyze(e, &fixed).map(|a| a.report))
         .collect();
-    // Leave-one-out ζ of every variant, for the jackknife of the shifts.
+    // Leave-one-out ζ and ζ_ics of every variant, for the jackknife of the shifts.
     let k = ens.num_runs();
-    let left_out: Vec<Option<Vec<f64>>> = ensembles
+    let left_out: Vec<Option<Vec<LeftOut>>> = ensembles
         .iter()
         .map(|e| {
             (k > 1)
@@ -129,25 +147,38 @@ pub fn cluster_sensitivity(
                         .map(|j| {
                             analyze(&e.without_run(j), &fixed)
                                 .ok()
-                                .map(|a| a.report.zeta)
+                                .map(|a| (a.report.zeta, a.report.ics.zeta_ics))
                         })
-                        .collect::<Option<Vec<f64>>>()
+                        .collect::<Option<Vec<_>>>()
                 })
                 .flatten()
         })
         .collect();
-    let base_zeta = fits[0].as_ref().ok().map(|f| f.zeta);
+    let base = fits[0].as_ref().ok();
+    let base_zeta = base.map(|f| f.zeta);
+    let base_ics = base.and_then(|f| f.ics.zeta_ics);
+    let shift_error = |v: &[LeftOut], b: &[LeftOut], ics: bool| {
+        let d: Option<Vec<f64>> = v
+            .iter()
+            .zip(b)
+            .map(|(x, y)| {
+                if ics {
+                    Some(x.1? - y.1?)
+                } else {
+                    Some(x.0 - y.0)
+                }
+            })
+            .collect();
+        d.map(|d| jackknife_error(&d))
+    };
     let variants = VARIANTS
         .iter()
         .zip(&fits)
         .zip(&left_out)
         .map(|((&(column, phi_c_factor, cell_factor), fit), loo)| {
-            let shift_err = match (loo, &left_out[0]) {
-                (Some(v), Some(b)) => {
-                    let d: Vec<f64> = v.iter().zip(b).map(|(x, y)| x - y).collect();
-                    Some(jackknife_error(&d))
-                }
-                _ => None,
+            let (shift_err, ics_shift_err) = match (loo, &left_out[0]) {
+                (Some(v), Some(b)) => (shift_error(v, b, false), shift_error(v, b, true)),
+                _ => (None, None),
             };
             match fit {
                 Ok(f) => Variant {
@@ -159,6 +190,10 @@ pub fn cluster_sensitivity(
                     zeta_sys: Some(f.zeta_sys),
                     shift: base_zeta.map(|b| f.zeta - b),
                     shift_err,
+                    zeta_ics: f.ics.zeta_ics,
+                    zeta_ics_err: f.ics.zeta_ics_err,
+                    zeta_ics_shift: f.ics.zeta_ics.zip(base_ics).map(|(v, b)| v - b),
+                    zeta_ics_shift_err: ics_shift_err,
                     error: None,
                 },
                 Err(e) => Variant {
@@ -170,6 +205,10 @@ pub fn cluster_sensitivity(
                     zeta_sys: None,
                     shift: None,
                     shift_err: None,
+                    zeta_ics: None,
+                    zeta_ics_err: None,
+                    zeta_ics_shift: None,
+                    zeta_ics_shift_err: None,
                     error: Some(e.to_string()),
                 },
             }
@@ -177,7 +216,7 @@ pub fn cluster_sensitivity(
         .collect();
     Ok(Some(Sensitivity {
         method: format!(
-            "each column of {CLUSTERS_FILE} replaces mean_mass and is fitted over the samples of the baseline's zeta fit (t = {:.4e}..{:.4e}); shift = zeta - zeta(mean_mass), its error jackknifed over runs on the differences",
+            "each column of {CLUSTERS_FILE} replaces mean_mass and is fitted over the samples of the baseline's zeta fit (t = {:.4e}..{:.4e}), zeta_ics over those of its plateau; shift = zeta - zeta(mean_mass), its error jackknifed over runs on the differences",
             r.t_min, r.t_max
         ),
         variants,
@@ -195,6 +234,10 @@ pub fn write_sensitivity_csv(s: &Sensitivity, path: &Path) -> Result<(), Analysi
         "zeta_sys",
         "shift",
         "shift_err",
+        "zeta_ics",
+        "zeta_ics_err",
+        "zeta_ics_shift",
+        "zeta_ics_shift_err",
     ]
     .map(String::from);
     let opt = |v: Option<f64>| v.map_or(String::new(), |v| v.to_string());
@@ -211,6 +254,10 @@ pub fn write_sensitivity_csv(s: &Sensitivity, path: &Path) -> Result<(), Analysi
                 opt(v.zeta_sys),
                 opt(v.shift),
                 opt(v.shift_err),
+                opt(v.zeta_ics),
+                opt(v.zeta_ics_err),
+                opt(v.zeta_ics_shift),
+                opt(v.zeta_ics_shift_err),
             ]
         })
         .collect();

@@ -824,9 +824,9 @@ fn results_table(target: &Target, outcomes: &[Outcome]) -> String {
     s
 }
 
-/// ζ of each granular-gas case under the other cluster definitions, from `clusters.csv`
-/// (empty when no case has them).
-fn sensitivity_table(target: &Target, outcomes: &[Outcome]) -> String {
+/// ζ (or, with `ics`, ζ_ICS) of each granular-gas case under the other cluster definitions,
+/// from `clusters.csv` (empty when no case has them).
+fn sensitivity_table(target: &Target, outcomes: &[Outcome], ics: bool) -> String {
     let rows: Vec<(&str, &crate::analysis::sensitivity::Sensitivity)> = target
         .cases
         .iter()
@@ -860,18 +860,30 @@ fn sensitivity_table(target: &Target, outcomes: &[Outcome]) -> String {
         let cells: Vec<String> = sens
             .variants
             .iter()
-            .map(|v| match (v.zeta, &v.error) {
-                (Some(z), _) => {
-                    let zeta = pm(z, v.zeta_err.unwrap_or(f64::NAN));
-                    match (v.phi_c_factor == 1.0 && v.cell_factor == 1.0, v.shift) {
-                        (true, _) | (_, None) => zeta,
-                        (false, Some(d)) => {
-                            format!("{zeta}<br>shift {}", pm(d, v.shift_err.unwrap_or(f64::NAN)))
+            .map(|v| {
+                let (value, err, shift, shift_err) = if ics {
+                    (
+                        v.zeta_ics,
+                        v.zeta_ics_err,
+                        v.zeta_ics_shift,
+                        v.zeta_ics_shift_err,
+                    )
+                } else {
+                    (v.zeta, v.zeta_err, v.shift, v.shift_err)
+                };
+                match (value, &v.error) {
+                    (Some(z), _) => {
+                        let zeta = pm(z, err.unwrap_or(f64::NAN));
+                        match (v.phi_c_factor == 1.0 && v.cell_factor == 1.0, shift) {
+                            (true, _) | (_, None) => zeta,
+                            (false, Some(d)) => {
+                                format!("{zeta}<br>shift {}", pm(d, shift_err.unwrap_or(f64::NAN)))
+                            }
                         }
                     }
+                    (None, Some(e)) => format!("no fit: {e}"),
+                    (None, None) => "—".into(),
                 }
-                (None, Some(e)) => format!("no fit: {e}"),
-                (None, None) => "—".into(),
             })
             .collect();
         writeln!(s, "| {label} | {} |", cells.join(" | ")).unwrap();
@@ -981,7 +993,19 @@ fn markdown(
         s.push_str(&ics);
         writeln!(s, "\n{}\n", gas::ICS_EXPLANATION).unwrap();
     }
-    let sensitivity = sensitivity_table(target, outcomes);
+    let sensitivity = sensitivity_table(target, outcomes, false);
+    let sensitivity_ics = sensitivity_table(target, outcomes, true);
+    if !ics.is_empty() && !sensitivity_ics.is_empty() {
+        writeln!(s, "## Granular gas: ζ_ICS against the cluster definition\n").unwrap();
+        s.push_str(&sensitivity_ics);
+        writeln!(
+            s,
+            "\nζ_ICS of each cluster definition over the samples of the run's own plateau, with \
+             its shift from the run's own ζ_ICS and the jackknife error of the shift (see the next \
+             table for the definitions).\n"
+        )
+        .unwrap();
+    }
     if !sensitivity.is_empty() {
         writeln!(s, "## Granular gas: ζ against the cluster definition\n").unwrap();
         s.push_str(&sensitivity);

@@ -161,17 +161,17 @@ impl Preset {
                 slab: None,
                 out: "fig6.png",
             },
-            // The gas follows Haff's law until t ≈ 200; then the mean cluster mass grows (0.8 at
-            // t = 200, 6 at t = 1000) and the energy decays more slowly than Haff's law (2.3
-            // times its value at t = 1000). The clustered picture at t = 1000: a slab of 6
-            // diameters through the middle, seen from above (the whole box is opaque after a
-            // few mean free paths and shows only its faces).
+            // The gas leaves Haff's law at t ≈ 100, clusters from t ≈ 500 and holds its ICS
+            // plateau (local slope of E near −6/5) from t ≈ 10³ until finite size sets in near
+            // 7·10³ (fig11 at the paper scale): t = 3000 is the middle of the ICS in ln t. The
+            // view is a slab of 6 diameters through the middle, seen from above (the whole
+            // box is opaque after a few mean free paths and shows only its faces).
             Preset::Fig10 => PresetSpec {
                 model: Model::Ggm,
                 dim: 3,
                 phi: 0.1,
                 box_len: 120.0,
-                at: &[1000.0],
+                at: &[3000.0],
                 crop: None,
                 camera: Some([0.0, 90.0, 200.0]),
                 slab: Some(Slab {
