@@ -4,12 +4,13 @@ use std::path::{Path, PathBuf};
 
 use super::AnalysisError;
 use super::ensemble::{Ensemble, create_dir, find_runs, write_csv};
-use super::exponents::{
-    Analysis, AnalysisOptions, DEFAULT_FIT_SPAN, DEFAULT_MIN_PARTICLES, DEFAULT_WINDOW,
-    ExponentReport, Interval, RangeSelect, analyze,
+use super::exponents::analyze;
+use super::options::{
+    AnalysisOptions, DEFAULT_FIT_SPAN, DEFAULT_MIN_PARTICLES, DEFAULT_PLATEAU_BAND, DEFAULT_WINDOW,
+    Interval, RangeSelect,
 };
-use super::ics::DEFAULT_PLATEAU_BAND;
 use super::plot::write_plots;
+use super::report::{Analysis, ExponentReport};
 use super::sensitivity::{cluster_sensitivity, write_sensitivity_csv};
 
 /// Options of `clump analyze`.
@@ -152,7 +153,7 @@ pub fn run_analyze(args: &AnalyzeArgs) -> Result<ExponentReport, AnalysisError> 
 }
 
 fn print_summary(r: &ExponentReport, out: &Path) {
-    let range = |f: &super::exponents::FitRange| {
+    let range = |f: &super::report::FitRange| {
         format!(
             "{} {} = {:.3e}..{:.3e}, t = {:.3e}..{:.3e}, {} samples",
             f.selection, f.variable, f.min, f.max, f.t_min, f.t_max, f.points

@@ -36,13 +36,12 @@ use serde::Serialize;
 
 use super::AnalysisError;
 use super::ensemble::Ensemble;
-use super::exponents::{
-    AnalysisOptions, Interval, Prepared, THETA_MAX_ENERGY, ZETA_MIN_MASS_FACTOR, jackknife_error,
-};
 use super::fit::fit_line;
+use super::local::{
+    Local, Prepared, Series, THETA_MAX_ENERGY, ZETA_MIN_MASS_FACTOR, jackknife_error,
+};
+use super::options::{AnalysisOptions, Interval};
 
-/// Relative half-width of the band a plateau's local slopes stay in.
-pub const DEFAULT_PLATEAU_BAND: f64 = 0.05;
 /// The shortest plateau, in decades of t.
 pub const MIN_PLATEAU_DECADES: f64 = 0.5;
 /// A plateau's band is at least this many rms pointwise errors wide on either side: a run of
@@ -139,7 +138,7 @@ impl IcsExponents {
         let gas = ens.model.as_deref() == Some("ggm");
         let band = opts.plateau_band;
         let defined = |i: usize, q: Quantity| {
-            let v = |l: &super::exponents::Local| match q {
+            let v = |l: &Local| match q {
                 Quantity::Energy => l.theta_i[i],
                 Quantity::Mass => l.zeta_i[i],
             };
@@ -421,7 +420,7 @@ fn measure(
     let (name, ..) = slopes(p, q);
     let u: Vec<f64> = p.full.t.iter().map(|t| t.ln()).collect();
     let sign = if q == Quantity::Energy { -1.0 } else { 1.0 };
-    let slope = |series: &super::exponents::Series, lo: usize, hi: usize| {
+    let slope = |series: &Series, lo: usize, hi: usize| {
         let y: Vec<f64> = match q {
             Quantity::Energy => series.e[lo..=hi].iter().map(|v| v.ln()).collect(),
             Quantity::Mass => series.m[lo..=hi].iter().map(|v| v.ln()).collect(),
@@ -464,7 +463,7 @@ fn measure(
 /// t₀ of E = (1 + t/t₀)⁻² by least squares in ln E over the samples with E ≥ 1/4, and its
 /// jackknife error; none unless those samples reach E ≤ 1/2 (t ≳ 0.4 t₀).
 fn haff_time(p: &Prepared) -> (Option<f64>, Option<f64>) {
-    let fit = |series: &super::exponents::Series| -> Option<f64> {
+    let fit = |series: &Series| -> Option<f64> {
         let rows: Vec<usize> = (0..series.t.len())
             .take_while(|&i| series.e[i] >= HAFF_FIT_MIN_ENERGY)
             .collect();

@@ -9,14 +9,20 @@ pub mod ensemble;
 pub mod exponents;
 pub mod fit;
 pub mod ics;
+pub mod local;
+pub mod options;
 pub mod plot;
+pub mod range;
+pub mod report;
 pub mod sensitivity;
 
 use std::path::PathBuf;
 
 pub use cli::{AnalyzeArgs, run_analyze};
 pub use ensemble::{Ensemble, write_ensemble};
-pub use exponents::{AnalysisOptions, ExponentReport, Interval, RangeSelect, analyze};
+pub use exponents::analyze;
+pub use options::{AnalysisOptions, Interval, RangeSelect};
+pub use report::ExponentReport;
 
 /// Everything that can go wrong while reading runs or analysing them. Each message is one
 /// sentence that names the file or flag concerned.

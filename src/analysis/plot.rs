@@ -9,7 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::AnalysisError;
-use super::exponents::Analysis;
+use super::report::Analysis;
 
 const SIZE: (u32, u32) = (1100, 800);
 const FONT: &str = "sans-serif";

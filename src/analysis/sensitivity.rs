@@ -9,48 +9,13 @@
 //! configurations, so their fluctuations largely cancel in the shift.
 use std::path::Path;
 
-use serde::Serialize;
-
 use super::AnalysisError;
 use super::ensemble::{Ensemble, TIME_TOLERANCE, read_columns, write_csv};
-use super::exponents::{
-    AnalysisOptions, ExponentReport, Interval, RangeSelect, analyze, jackknife_error,
-};
+use super::exponents::analyze;
+use super::local::jackknife_error;
+use super::options::{AnalysisOptions, Interval, RangeSelect};
+use super::report::{ExponentReport, Sensitivity, Variant};
 use crate::observe::sensitivity::{CLUSTERS_FILE, VARIANTS};
-
-/// The `sensitivity` object of `exponents.json`.
-#[derive(Debug, Clone, Serialize)]
-pub struct Sensitivity {
-    /// How the variants were fitted.
-    pub method: String,
-    /// The run's own definition first, then the variants, in the order of `clusters.csv`.
-    pub variants: Vec<Variant>,
-}
-
-/// ζ under one cluster definition.
-#[derive(Debug, Clone, Serialize)]
-pub struct Variant {
-    /// Its column in `clusters.csv`.
-    pub column: String,
-    pub phi_c_factor: f64,
-    pub cell_factor: f64,
-    /// Absent (with `error` saying why) where the fit failed.
-    pub zeta: Option<f64>,
-    pub zeta_err: Option<f64>,
-    pub zeta_sys: Option<f64>,
-    /// ζ of this variant minus ζ of the run's own definition.
-    pub shift: Option<f64>,
-    /// Jackknife error of the shift (absent for one run).
-    pub shift_err: Option<f64>,
-    /// ζ_ics over the baseline's plateau (absent where the baseline has none), its shift
-    /// from the run's own definition and the jackknife error of that.
-    pub zeta_ics: Option<f64>,
-    pub zeta_ics_err: Option<f64>,
-    pub zeta_ics_shift: Option<f64>,
-    pub zeta_ics_shift_err: Option<f64>,
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub error: Option<String>,
-}
 
 /// ζ and ζ_ics of one leave-one-run-out sample.
 type LeftOut = (f64, Option<f64>);

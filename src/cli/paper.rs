@@ -25,8 +25,9 @@ use rayon::prelude::*;
 use self::chart::{BLACK_LINE, Chart, PALETTE, Series};
 use self::preset::{Case, Figure, FigureKind, Guide, Scale, Target};
 use super::ensemble::{Existing, Progress, run_ensemble};
-use crate::analysis::exponents::{Analysis, DEFAULT_MIN_PARTICLES};
+use crate::analysis::options::DEFAULT_MIN_PARTICLES;
 use crate::analysis::plot::{Axes, power_law};
+use crate::analysis::report::Analysis;
 use crate::analysis::{AnalysisOptions, AnalyzeArgs, Ensemble, analyze, run_analyze};
 use crate::sim::Model;
 
@@ -827,7 +828,7 @@ fn results_table(target: &Target, outcomes: &[Outcome]) -> String {
 /// ζ (or, with `ics`, ζ_ICS) of each granular-gas case under the other cluster definitions,
 /// from `clusters.csv` (empty when no case has them).
 fn sensitivity_table(target: &Target, outcomes: &[Outcome], ics: bool) -> String {
-    let rows: Vec<(&str, &crate::analysis::sensitivity::Sensitivity)> = target
+    let rows: Vec<(&str, &crate::analysis::report::Sensitivity)> = target
         .cases
         .iter()
         .zip(outcomes)
@@ -845,8 +846,7 @@ fn sensitivity_table(target: &Target, outcomes: &[Outcome], ics: bool) -> String
     let Some((_, first)) = rows.first() else {
         return String::new();
     };
-    let heading = |v: &crate::analysis::sensitivity::Variant| match (v.phi_c_factor, v.cell_factor)
-    {
+    let heading = |v: &crate::analysis::report::Variant| match (v.phi_c_factor, v.cell_factor) {
         (1.0, 1.0) => "own definition".to_string(),
         (p, 1.0) => format!("φ_c × {p}"),
         (1.0, c) => format!("cell × {c}"),
@@ -908,7 +908,7 @@ fn systems_table(target: &Target, outcomes: &[Outcome]) -> String {
         };
         let ranges = match &outcome.analysis {
             Ok(a) => {
-                let f = |r: &crate::analysis::exponents::FitRange| {
+                let f = |r: &crate::analysis::report::FitRange| {
                     format!(
                         "{:.3e}–{:.3e} ({:.3e}–{:.3e})",
                         r.min, r.max, r.t_min, r.t_max
