@@ -78,6 +78,9 @@ pub struct Plateau {
     pub range: PlateauRange,
     /// First and last row of the analysis' curves in the plateau.
     pub rows: (usize, usize),
+    /// Whether the local slope rises out of the band right after the plateau (for θ: the
+    /// faster decay of finite size).
+    pub rises_after: bool,
 }
 
 /// The cooling's landmarks (granular gas only).
@@ -153,9 +156,8 @@ impl IcsExponents {
         let theta_ok: Vec<bool> = (0..n)
             .map(|i| defined(i, Quantity::Energy) && p.full.e[i] <= THETA_MAX_ENERGY)
             .collect();
-        // Clustering has set in once the mean mass stays above twice its initial value
-        // (NaN, no cluster at all, is below).
-        // (NaN, no cluster at all, is below), for a window of samples at least.
+        // Clustering has set in once the mean mass stays above twice its initial value (NaN,
+        // no cluster at all, is below), for a window of samples at least.
         let grown = |i: usize| p.full.m[i] > ZETA_MIN_MASS_FACTOR * p.m0;
         let onset = match (0..n).rev().find(|&i| !grown(i)) {
             None => Some(0),
@@ -232,13 +234,11 @@ impl IcsExponents {
         };
         let cooling = gas.then(|| {
             let (haff_t0, haff_t0_err) = haff_time(p);
-            let finite_size_t = theta.as_ref().ok().and_then(|pl| {
-                let after = pl.rows.1 + 1;
-                let mean = pl.value;
-                let half = band * mean;
-                (after < n && theta_ok[after] && p.local.theta_i[after] > mean + half)
-                    .then(|| p.full.t[pl.rows.1])
-            });
+            let finite_size_t = theta
+                .as_ref()
+                .ok()
+                .filter(|pl| pl.rises_after)
+                .map(|pl| pl.range.t_max);
             Cooling {
                 haff_t0,
                 haff_t0_err,
@@ -355,11 +355,12 @@ fn plateau(
     } else {
         format!("{name}_i enters the band")
     };
+    let mean = s[a..=b].iter().sum::<f64>() / (b + 1 - a) as f64;
+    let rises = b + 1 < allowed.len() && allowed[b + 1] && s[b + 1] > mean;
     let end = if b + 1 == allowed.len() {
         "the last sample".to_string()
     } else if allowed[b + 1] {
-        let mean = s[a..=b].iter().sum::<f64>() / (b + 1 - a) as f64;
-        if s[b + 1] > mean {
+        if rises {
             format!("{name}_i rises out of the band")
         } else {
             format!("{name}_i falls out of the band")
@@ -369,7 +370,9 @@ fn plateau(
     } else {
         format!("the last sample with a defined {name}_i")
     };
-    measure(p, q, (a, b), band, regime, start, end)
+    let mut plateau = measure(p, q, (a, b), band, regime, start, end)?;
+    plateau.rises_after = rises;
+    Ok(plateau)
 }
 
 /// The plateau over the samples with t in `range`, as a flag gives it (and as the cluster
@@ -457,6 +460,7 @@ fn measure(
             end,
         },
         rows: (a, b),
+        rises_after: false,
     })
 }
 
