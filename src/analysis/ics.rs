@@ -20,7 +20,9 @@
 //!   (θ → 2) for the homogeneous gas.
 //! - **Where ζ's search starts.** At the onset of clustering, the first sample from which on
 //!   m > 2 m(0) holds: before it the unclustered gas has a plateau of its own at ζ_i ≈ 0.
-//! - Both end, at the latest, where fewer than `min_particles` particles (clusters) remain.
+//! - Both end, at the latest, where fewer than `min_particles` particles (clusters) remain;
+//!   ζ of the gas, whose particle count never falls, ends at the latest where finite size
+//!   shows in the energy (below).
 //! - **Errors.** `*_err` is the jackknife error over the runs (leave one run out, same range);
 //!   `*_sys` is the range's: the largest shift when one window's worth of samples is dropped
 //!   from either end.
@@ -163,9 +165,6 @@ impl IcsExponents {
             None => Some(0),
             Some(last) => (last + p.window_points < n).then_some(last + 1),
         };
-        let zeta_ok: Vec<bool> = (0..n)
-            .map(|i| defined(i, Quantity::Mass) && onset.is_some_and(|o| i >= o))
-            .collect();
         // The BAM has no Haff's law: its θ_i rises to the asymptote, and a dip of its noise
         // is no crossover.
         let peak = gas
@@ -204,6 +203,20 @@ impl IcsExponents {
                 &theta_start,
             ),
         };
+        // Where the energy's decay speeds up out of its plateau, finite size has set in, and
+        // the mass of a gas (whose particle count never falls) is no longer free either.
+        let finite_size_row = theta
+            .as_ref()
+            .ok()
+            .filter(|pl| gas && pl.rises_after)
+            .map(|pl| pl.rows.1);
+        let zeta_ok: Vec<bool> = (0..n)
+            .map(|i| {
+                defined(i, Quantity::Mass)
+                    && onset.is_some_and(|o| i >= o)
+                    && finite_size_row.is_none_or(|f| i <= f)
+            })
+            .collect();
         let zeta_regime = if gas { "clustering" } else { "aggregation" };
         let zeta = match (opts.zeta_plateau, onset) {
             (Some(range), _) => fixed_plateau(
@@ -234,11 +247,7 @@ impl IcsExponents {
         };
         let cooling = gas.then(|| {
             let (haff_t0, haff_t0_err) = haff_time(p);
-            let finite_size_t = theta
-                .as_ref()
-                .ok()
-                .filter(|pl| pl.rises_after)
-                .map(|pl| pl.range.t_max);
+            let finite_size_t = finite_size_row.map(|i| p.full.t[i]);
             Cooling {
                 haff_t0,
                 haff_t0_err,
@@ -250,6 +259,12 @@ impl IcsExponents {
                 clustering_onset_t: onset.map(|i| p.full.t[i]),
                 finite_size_t,
             }
+        });
+        let zeta = zeta.map(|mut pl| {
+            if finite_size_row == Some(pl.rows.1) && opts.zeta_plateau.is_none() {
+                pl.range.end = "the start of finite size (the end of the θ plateau)".into();
+            }
+            pl
         });
         let (theta_plateau, theta_ics_missing) = split(theta);
         let (zeta_plateau, zeta_ics_missing) = split(zeta);
