@@ -16,7 +16,7 @@ impl Font {
             .map_err(|_| RenderError::Font)
     }
 
-    fn advance(&self, text: &str, px: f32) -> f32 {
+    pub(crate) fn advance(&self, text: &str, px: f32) -> f32 {
         let scaled = self.0.as_scaled(PxScale::from(px));
         text.chars()
             .map(|c| scaled.h_advance(scaled.glyph_id(c)))
@@ -24,7 +24,7 @@ impl Font {
     }
 
     /// Draws `text` with its left end at `x` and its digits vertically centred on `y_center`.
-    fn draw(
+    pub(crate) fn draw(
         &self,
         image: &mut RgbaImage,
         text: &str,
@@ -66,7 +66,7 @@ fn blend(image: &mut RgbaImage, x: i64, y: i64, ink: [u8; 3], coverage: f32) {
 
 /// Label size for an image of this height: readable at a few hundred pixels, and proportional
 /// above, so a supersampled render downsamples to the same picture.
-fn font_px(height: u32) -> f32 {
+pub(crate) fn font_px(height: u32) -> f32 {
     (height as f32 / 45.0).max(11.0)
 }
 

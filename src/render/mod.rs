@@ -13,6 +13,7 @@ mod color;
 mod colorbar;
 mod gpu;
 pub mod headless;
+pub mod movie;
 mod renderer;
 pub mod spacetime;
 
