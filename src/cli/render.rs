@@ -1,6 +1,6 @@
-//! `clump render`: simulate a system and draw it at chosen times as PNG, or, in 1D, as a
-//! space-time diagram; the paper's snapshot figures as presets. Also the snapshot files that
-//! `clump run --snapshots` writes along a run.
+//! `clump render`: simulate a system and draw it at chosen times as PNG or as the frames of a
+//! movie, or, in 1D, as a space-time diagram; the paper's snapshot figures as presets. Also the
+//! snapshot files that `clump run --snapshots` writes along a run.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -11,6 +11,7 @@ use indicatif::{ProgressBar, ProgressStyle};
 use super::{ModelArgs, usage};
 use crate::io::xyz;
 use crate::render::headless::Headless;
+use crate::render::movie::{self, MovieFormat, MovieWriter};
 use crate::render::spacetime::SpacetimeDiagram;
 use crate::render::{
     Camera2d, Camera3d, ColorBy, ColorRange, Coloring, Palette, RenderError, Slab, View,
@@ -30,7 +31,7 @@ pub struct RenderArgs {
     /// are not given explicitly
     #[arg(long)]
     pub preset: Option<Preset>,
-    /// Times to draw, comma-separated (0 is the initial state)
+    /// Times to draw, comma-separated (0 is the initial state); with --movie, the frame times
     #[arg(long, value_delimiter = ',', value_parser = parse_time, value_name = "T,...")]
     pub at: Vec<f64>,
     /// Where to write: a .png file for one time, otherwise a directory that gets one
@@ -41,11 +42,114 @@ pub struct RenderArgs {
     /// rows, equally spaced from t = 0 to the last --at time (--width pixels across)
     #[arg(long, value_name = "ROWS", value_parser = clap::value_parser!(u32).range(2..=65536))]
     pub spacetime: Option<u32>,
+    /// Write a movie instead of pictures: OUT ending in .gif (animated GIF) or .mp4 (H.264,
+    /// needs ffmpeg), a frame at each --at time or at --frames times up to --t-end, each stamped
+    /// with its time; the times also go to OUT.times.csv (e.g. gas.gif.times.csv)
+    #[arg(long, value_name = "OUT", conflicts_with_all = ["out", "spacetime"])]
+    pub movie: Option<PathBuf>,
+    #[command(flatten)]
+    pub frame_args: FrameArgs,
     #[command(flatten)]
     pub view: ViewArgs,
     /// Never show progress
     #[arg(long)]
     pub quiet: bool,
+}
+
+/// A movie's frames and their rate unless given: six seconds.
+const DEFAULT_FRAMES: u32 = 60;
+const DEFAULT_FPS: u32 = 10;
+
+/// When a movie's frames are, unless --at gives them, and how fast they play. The defaults are
+/// applied in `plan`, so that a flag given without --movie can be refused.
+#[derive(Args, Clone, Debug)]
+pub struct FrameArgs {
+    /// Movie: the number of frames, from --t-first to --t-end [default: 60]
+    #[arg(long, value_name = "N", conflicts_with = "at",
+          value_parser = clap::value_parser!(u32).range(2..=100_000))]
+    pub frames: Option<u32>,
+    /// Movie: the time of the last frame [default: a --preset's last time]
+    #[arg(long, value_name = "T", value_parser = parse_time, conflicts_with = "at")]
+    pub t_end: Option<f64>,
+    /// Movie: the time of the first frame [default: --t-end/1000 with log spacing, 0 with
+    /// linear]
+    #[arg(long, value_name = "T", value_parser = parse_time, conflicts_with = "at")]
+    pub t_first: Option<f64>,
+    /// Movie: frame times equally spaced in log t or in t [default: log]
+    #[arg(long, conflicts_with = "at")]
+    pub spacing: Option<Spacing>,
+    /// Movie: frames a second, at most 50 in a GIF, whose frames last whole hundredths of a
+    /// second, rounded down [default: 10]
+    #[arg(long, value_parser = clap::value_parser!(u32).range(1..=60))]
+    pub fps: Option<u32>,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
+pub enum Spacing {
+    Log,
+    Linear,
+}
+
+impl FrameArgs {
+    /// The first of these flags that was given.
+    fn first_given(&self) -> Option<&'static str> {
+        [
+            ("--frames", self.frames.is_some()),
+            ("--t-end", self.t_end.is_some()),
+            ("--t-first", self.t_first.is_some()),
+            ("--spacing", self.spacing.is_some()),
+            ("--fps", self.fps.is_some()),
+        ]
+        .into_iter()
+        .find_map(|(flag, given)| given.then_some(flag))
+    }
+
+    /// `--frames` times from `--t-first` to `--t-end` (or the preset's last time), both exactly.
+    fn times(&self, preset_end: Option<f64>) -> anyhow::Result<Vec<f64>> {
+        let end = self.t_end.or(preset_end).ok_or_else(|| {
+            usage(
+                "--t-end is required with --movie: the time of the last frame, e.g. --t-end \
+                 1000 (or give the frame times with --at)",
+            )
+        })?;
+        if end == 0.0 {
+            return Err(usage(
+                "--t-end 0: a movie's last frame must come after t = 0",
+            ));
+        }
+        let log = self.spacing.unwrap_or(Spacing::Log) == Spacing::Log;
+        let first = self.t_first.unwrap_or(if log { end / 1000.0 } else { 0.0 });
+        if log && first == 0.0 {
+            return Err(usage(
+                "--t-first 0: log-spaced frames start after t = 0; give a later --t-first, or \
+                 --spacing linear",
+            ));
+        }
+        if first >= end {
+            return Err(usage(format!(
+                "--t-first {first} must come before --t-end {end}"
+            )));
+        }
+        let n = self.frames.unwrap_or(DEFAULT_FRAMES) as usize;
+        let times: Vec<f64> = (0..n)
+            .map(|k| {
+                let s = k as f64 / (n - 1) as f64;
+                match k {
+                    0 => first,
+                    _ if k + 1 == n => end,
+                    _ if log => first * (end / first).powf(s),
+                    _ => first + (end - first) * s,
+                }
+            })
+            .collect();
+        if times.windows(2).any(|w| w[0] >= w[1]) {
+            return Err(usage(format!(
+                "--frames {n}: between --t-first {first} and --t-end {end} frames would share \
+                 times; give fewer frames or a wider range"
+            )));
+        }
+        Ok(times)
+    }
 }
 
 /// How the pictures look.
@@ -192,6 +296,12 @@ enum Target {
     File(PathBuf),
     /// A directory of files named after their times.
     Dir(PathBuf),
+    /// One movie file, a frame at each time.
+    Movie {
+        path: PathBuf,
+        format: MovieFormat,
+        fps: u32,
+    },
 }
 
 /// A render request with the preset applied and every input checked.
@@ -220,11 +330,21 @@ impl RenderArgs {
         }
         let config = model.to_config()?;
         let dim = config.dim;
+        if self.movie.is_none()
+            && let Some(flag) = self.frame_args.first_given()
+        {
+            return Err(usage(format!(
+                "{flag} sets a movie's frames; give --movie OUT.gif or OUT.mp4 too"
+            )));
+        }
 
-        let mut times = if self.at.is_empty() {
-            spec.as_ref().map(|s| s.at.to_vec()).unwrap_or_default()
-        } else {
+        let mut times = if !self.at.is_empty() {
             self.at.clone()
+        } else if self.movie.is_some() {
+            self.frame_args
+                .times(spec.as_ref().and_then(|s| s.at.last().copied()))?
+        } else {
+            spec.as_ref().map(|s| s.at.to_vec()).unwrap_or_default()
         };
         if times.is_empty() {
             return Err(usage(
@@ -233,16 +353,22 @@ impl RenderArgs {
         }
         times.sort_by(f64::total_cmp);
         times.dedup();
+        if self.movie.is_some() && times.len() < 2 {
+            return Err(usage(
+                "--at gives one time, but a movie needs at least two frames",
+            ));
+        }
 
         if self.spacetime.is_some() && dim != 1 {
             return Err(usage(format!(
                 "--spacetime draws 1D systems only; this one has --dim {dim}"
             )));
         }
-        let out = match (&self.out, &spec) {
-            (Some(out), _) => out.clone(),
-            (None, Some(s)) => PathBuf::from(s.out),
-            (None, None) => {
+        let out = match (&self.movie, &self.out, &spec) {
+            (Some(movie), _, _) => movie.clone(),
+            (None, Some(out), _) => out.clone(),
+            (None, None, Some(s)) => PathBuf::from(s.out),
+            (None, None, None) => {
                 return Err(usage(
                     "--out is required: a .png file for one time, or a directory",
                 ));
@@ -253,7 +379,14 @@ impl RenderArgs {
         } else {
             times.len()
         };
-        let target = if is_png(&out) {
+        let target = if self.movie.is_some() {
+            movie_target(
+                out,
+                self.frame_args.fps.unwrap_or(DEFAULT_FPS),
+                self.view.width,
+                self.view.height,
+            )?
+        } else if is_png(&out) {
             if pictures > 1 {
                 return Err(usage(format!(
                     "--out {} names one PNG file but --at gives {pictures} times; give a \
@@ -385,6 +518,27 @@ impl RenderArgs {
     }
 }
 
+/// A movie's file, with the limits of its format.
+fn movie_target(path: PathBuf, fps: u32, width: u32, height: u32) -> anyhow::Result<Target> {
+    let format = MovieFormat::from_path(&path).ok_or_else(|| {
+        usage(format!(
+            "--movie {}: a movie is a .gif or an .mp4 file, chosen by its extension",
+            path.display()
+        ))
+    })?;
+    match format {
+        MovieFormat::Gif if fps > 50 => Err(usage(format!(
+            "--fps {fps}: a GIF shows at most 50 frames a second; give --fps 50 or fewer, or \
+             write an .mp4"
+        ))),
+        // libx264's 4:2:0 chroma covers 2 x 2 pixel blocks.
+        MovieFormat::Mp4 if width % 2 == 1 || height % 2 == 1 => Err(usage(format!(
+            "--width {width} --height {height}: an MP4 needs an even width and height"
+        ))),
+        _ => Ok(Target::Movie { path, format, fps }),
+    }
+}
+
 fn is_png(path: &Path) -> bool {
     path.extension()
         .is_some_and(|e| e.eq_ignore_ascii_case("png"))
@@ -462,14 +616,32 @@ pub fn execute(args: &RenderArgs) -> anyhow::Result<()> {
         std::fs::create_dir_all(dir)
             .map_err(|e| usage(format!("--out {} cannot be created: {e}", dir.display())))?;
     }
-    if let Target::File(file) = &plan.target
+    if let Target::File(file) | Target::Movie { path: file, .. } = &plan.target
         && let Some(parent) = file.parent().filter(|p| !p.as_os_str().is_empty())
         && !parent.is_dir()
     {
+        let flag = if args.movie.is_some() {
+            "--movie"
+        } else {
+            "--out"
+        };
         return Err(usage(format!(
-            "--out {}: the directory {} does not exist",
+            "{flag} {}: the directory {} does not exist",
             file.display(),
             parent.display()
+        )));
+    }
+    if let Target::Movie {
+        path,
+        format: MovieFormat::Mp4,
+        ..
+    } = &plan.target
+        && !movie::ffmpeg_available()
+    {
+        return Err(usage(format!(
+            "--movie {}: an MP4 is encoded by ffmpeg (with libx264), which is not installed; \
+             install the Debian package `ffmpeg`, or write a .gif",
+            path.display()
         )));
     }
     match plan.spacetime {
@@ -490,8 +662,28 @@ pub fn execute(args: &RenderArgs) -> anyhow::Result<()> {
                     plan.width, plan.height, plan.supersample
                 )));
             }
+            // Before the system is built, so that an unwritable movie is found at once.
+            let movie = match &plan.target {
+                Target::Movie { path, format, fps } => Some((
+                    MovieWriter::create(
+                        path,
+                        *format,
+                        [plan.width, plan.height],
+                        *fps,
+                        &plan.view,
+                        &plan.times,
+                    )?,
+                    path,
+                )),
+                _ => None,
+            };
             let mut sim = super::set_up(&plan.config)?;
-            render_frames(&plan, &mut sim, &mut headless, &progress)?;
+            match movie {
+                Some((movie, path)) => {
+                    render_movie(&plan, &mut sim, &mut headless, &progress, movie, path)?
+                }
+                None => render_frames(&plan, &mut sim, &mut headless, &progress)?,
+            }
         }
     }
     progress.finish();
@@ -505,9 +697,9 @@ fn render_frames(
     progress: &Progress,
 ) -> anyhow::Result<()> {
     for &t in &plan.times {
-        advance(sim, t, progress)?;
+        advance(sim, t, "--at", progress)?;
         let path = match &plan.target {
-            Target::File(file) => file.clone(),
+            Target::File(file) | Target::Movie { path: file, .. } => file.clone(),
             Target::Dir(dir) => dir.join(format!("{}.png", file_stem(t))),
         };
         progress.message(format!("t = {t}: drawing {}", path.display()));
@@ -521,6 +713,39 @@ fn render_frames(
         )?;
         progress.println(format!("wrote {}", path.display()));
     }
+    Ok(())
+}
+
+/// Each frame goes to the movie as soon as it is drawn; none is kept.
+fn render_movie(
+    plan: &Plan,
+    sim: &mut AnySimulation,
+    headless: &mut Headless,
+    progress: &Progress,
+    mut movie: MovieWriter,
+    path: &Path,
+) -> anyhow::Result<()> {
+    let n = plan.times.len();
+    for (k, &t) in plan.times.iter().enumerate() {
+        advance(sim, t, "the frame at t =", progress)?;
+        progress.message(format!("t = {t}: drawing frame {} of {n}", k + 1));
+        let frame = headless.render_image(
+            &sim.snapshot(),
+            &plan.view,
+            plan.width,
+            plan.height,
+            plan.supersample,
+        )?;
+        movie.push(frame)?;
+    }
+    movie.finish()?;
+    progress.println(format!(
+        "wrote {}: {n} frames from t = {} to {}, their times in {}",
+        path.display(),
+        plan.times[0],
+        plan.times[n - 1],
+        movie::times_path(path).display()
+    ));
     Ok(())
 }
 
@@ -539,12 +764,12 @@ fn render_spacetime(
         } else {
             end * k as f64 / (rows - 1) as f64
         };
-        advance(sim, t, progress)?;
+        advance(sim, t, "--at", progress)?;
         diagram.push(&sim.snapshot())?;
     }
     let image = diagram.image()?;
     let path = match &plan.target {
-        Target::File(file) => file.clone(),
+        Target::File(file) | Target::Movie { path: file, .. } => file.clone(),
         Target::Dir(dir) => dir.join("spacetime.png"),
     };
     image.save(&path).map_err(|source| RenderError::Png {
@@ -556,8 +781,9 @@ fn render_spacetime(
 }
 
 /// Runs to `t` in steps of at most a factor 1.25 in time, so that the progress message moves;
-/// extra stops do not change the dynamics (each event happens at its own time).
-fn advance(sim: &mut AnySimulation, t: f64, progress: &Progress) -> anyhow::Result<()> {
+/// extra stops do not change the dynamics (each event happens at its own time). `what` comes
+/// before the time in a refusal, e.g. the flag that gave it.
+fn advance(sim: &mut AnySimulation, t: f64, what: &str, progress: &Progress) -> anyhow::Result<()> {
     while sim.time() < t {
         let next = if progress.visible() {
             (sim.time() * 1.25).max(sim.time() + 0.1).min(t)
@@ -569,7 +795,7 @@ fn advance(sim: &mut AnySimulation, t: f64, progress: &Progress) -> anyhow::Resu
             // A time past the end of the physics is asked for: the flags' fault.
             Err(e @ SimError::FiniteSize { .. }) => {
                 return Err(usage(format!(
-                    "cannot draw --at {t}: {e}; choose earlier times or a larger --box"
+                    "cannot draw {what} {t}: {e}; choose earlier times or a larger --box"
                 )));
             }
             Err(e) => return Err(e.into()),
@@ -877,6 +1103,32 @@ mod tests {
         assert!(with(&["--at", "1", "--out", "a", "--color-range", "0,1"]).contains("log"));
         let p = plan(&[&base[..], &["--at", "3,1,3", "--out", "a"]].concat()).unwrap();
         assert_eq!(p.times, [1.0, 3.0], "sorted, duplicates merged");
+    }
+
+    #[test]
+    fn movie_frames_come_from_the_flags_or_the_preset() {
+        let base = ["--model", "bam", "--dim", "2", "--phi", "0.1", "--n", "100"];
+        let movie = |extra: &[&str]| plan(&[&base[..], &["--movie", "m.gif"], extra].concat());
+        let p = movie(&["--t-end", "1000", "--frames", "4"]).unwrap();
+        assert_eq!((p.times[0], p.times[3]), (1.0, 1000.0));
+        for (t, expected) in p.times.iter().zip([1.0, 10.0, 100.0, 1000.0]) {
+            assert!((t / expected - 1.0).abs() < 1e-12, "{:?}", p.times);
+        }
+        let target = Target::Movie {
+            path: "m.gif".into(),
+            format: MovieFormat::Gif,
+            fps: DEFAULT_FPS,
+        };
+        assert_eq!(p.target, target);
+        let p = movie(&["--t-end", "10", "--frames", "3", "--spacing", "linear"]).unwrap();
+        assert_eq!(p.times, [0.0, 5.0, 10.0]);
+        let p = movie(&["--at", "4,2"]).unwrap();
+        assert_eq!(p.times, [2.0, 4.0]);
+        // fig10's time is the movie's end; its --out is not the movie.
+        let p = plan(&["--preset", "fig10", "--movie", "m.gif"]).unwrap();
+        assert_eq!(p.times.len(), DEFAULT_FRAMES as usize);
+        assert_eq!((p.times[0], p.times[p.times.len() - 1]), (3.0, 3000.0));
+        assert_eq!(p.target, target);
     }
 
     #[test]
