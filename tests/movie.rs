@@ -1,13 +1,12 @@
 //! `clump render --movie` as a user meets it, checked on the files it writes: the GIF decoded
 //! frame by frame, the MP4 through ffprobe, the frame times in `OUT.times.csv`.
 //!
-//! The movies need a graphics adapter, as the other render tests do (skipped where missing,
-//! failures under CI); the MP4 also needs ffmpeg, and is skipped without it, with a line saying
-//! so. The refusals of bad input need neither.
+//! The movies need a graphics adapter, as the other render tests do, and the MP4 also needs
+//! ffmpeg (`.ci/run` installs both): skipped where missing with a line saying so, failures
+//! under CI. The refusals of bad input need neither.
 
 mod common;
 
-use std::io::Write as _;
 use std::path::Path;
 use std::process::Command;
 
@@ -213,11 +212,10 @@ fn an_mp4_has_its_frames_and_colours() {
             .is_ok_and(|o| o.status.success())
     });
     if !have_ffmpeg {
-        // Not among CI's packages: a skip there too.
-        let _ = writeln!(
-            std::io::stderr(),
-            "SKIPPING the MP4 checks of clump render --movie: ffmpeg is not installed; install \
-             the Debian package ffmpeg"
+        common::skip(
+            "the MP4 checks of clump render --movie",
+            "ffmpeg is not installed",
+            "ffmpeg",
         );
         return;
     }
