@@ -28,7 +28,8 @@ pub enum Command {
     Run(run::RunArgs),
     /// Measure engine throughput on the standard systems.
     Bench(bench::BenchArgs),
-    /// Simulate one system and draw it at chosen times (PNG), or a 1D space-time diagram.
+    /// Simulate one system and draw it at chosen times (PNG), as a movie (GIF, MP4), or as a
+    /// 1D space-time diagram.
     #[command(allow_negative_numbers = true)]
     Render(render::RenderArgs),
     /// Ensemble-average runs and measure their exponents, with tables and figures.
