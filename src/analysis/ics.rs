@@ -8,9 +8,10 @@
 //! (ln m) against ln t over the longest range of times on which the local slope is flat:
 //!
 //! - **Flat** means that the instantaneous exponents of the range all lie within a band of
-//!   half-width max(b·p, 3σ) about their mean p, with b the relative band (5% unless
-//!   `--plateau-band` says otherwise) and σ the rms pointwise error of the range (jackknife
-//!   over the runs): the runs' noise seldom splits a plateau, a drift of more than b does. A
+//!   half-width max(b·p, 3σ_i) about their mean p, with b the relative band (3% unless
+//!   `--plateau-band` says otherwise) and σ_i each sample's pointwise error (jackknife over
+//!   the runs, smoothed over a window): the runs' noise seldom splits a plateau, a drift of
+//!   more than b does. A
 //!   plateau spans at least half a decade in t.
 //! - **Where θ's search starts.** Among the samples with E ≤ E(0)/2 (past the initial
 //!   transient, t ≳ 0.4 t₀ in Haff's law), after Haff's law: at the peak of θ_i, the largest
@@ -46,8 +47,8 @@ use super::options::{AnalysisOptions, Interval};
 
 /// The shortest plateau, in decades of t.
 pub const MIN_PLATEAU_DECADES: f64 = 0.5;
-/// A plateau's band is at least this many rms pointwise errors wide on either side: a run of
-/// a few dozen samples then is split by noise in fewer than one case in ten.
+/// A plateau's band is at least this many pointwise errors wide on either side of its mean: a
+/// run of a few dozen samples then is split by noise in fewer than one case in ten.
 const NOISE_SIGMAS: f64 = 3.0;
 /// Haff's t₀ is fitted to the samples down to this E/E(0), (1 + t/t₀)⁻² at t = t₀.
 const HAFF_FIT_MIN_ENERGY: f64 = 0.25;
@@ -319,22 +320,19 @@ fn longest_flat(
 ) -> Option<(usize, usize)> {
     let mut best: Option<(usize, usize)> = None;
     for a in (from..u.len()).filter(|&a| allowed[a]) {
-        let (mut lo, mut hi, mut sum, mut var) = (f64::INFINITY, f64::NEG_INFINITY, 0.0, 0.0);
+        let mut sum = 0.0;
         let mut b = a;
         for j in (a..u.len()).take_while(|&j| allowed[j]) {
-            let (nlo, nhi, nsum, nvar) = (
-                lo.min(s[j]),
-                hi.max(s[j]),
-                sum + s[j],
-                var + sigma[j] * sigma[j],
-            );
-            let count = (j + 1 - a) as f64;
-            let mean = nsum / count;
-            let half = (band * mean.abs()).max(NOISE_SIGMAS * (nvar / count).sqrt());
-            if nhi - mean > half || mean - nlo > half {
+            let mean = (sum + s[j]) / (j + 1 - a) as f64;
+            // Each sample against its own error: a noisy late stretch must not widen the band
+            // of the precise samples before it.
+            let flat = (a..=j)
+                .all(|i| (s[i] - mean).abs() <= (band * mean.abs()).max(NOISE_SIGMAS * sigma[i]));
+            if !flat {
                 break;
             }
-            (lo, hi, sum, var, b) = (nlo, nhi, nsum, nvar, j);
+            sum += s[j];
+            b = j;
         }
         let len = u[b] - u[a];
         if len >= min_len && best.is_none_or(|(x, y)| len >= u[y] - u[x]) {

@@ -7,7 +7,7 @@ pub const DEFAULT_MIN_PARTICLES: f64 = 100.0;
 /// Automatic fit ranges span this factor in the abscissa (E or 1/m), ending at the late end.
 pub const DEFAULT_FIT_SPAN: f64 = 10.0;
 /// Relative half-width of the band a plateau's local slopes stay in ([`super::ics`]).
-pub const DEFAULT_PLATEAU_BAND: f64 = 0.05;
+pub const DEFAULT_PLATEAU_BAND: f64 = 0.03;
 /// A closed interval `lo,hi` given on the command line.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct Interval {

@@ -85,7 +85,7 @@ pub(super) fn ics_table(target: &Target, outcomes: &[Outcome]) -> String {
 /// What [`ics_table`] means, for the report.
 pub(super) const ICS_EXPLANATION: &str = "θ_ICS and ζ_ICS are the plateaus of the local slopes \
 −d ln E/d ln t and d ln m/d ln t: the slope of ln E (ln m) against ln t over the longest range \
-of times on which every local slope stays within 5% (or three of its standard errors) of \
+of times on which every local slope stays within 3% (or three of its own standard errors) of \
 their mean, searched after the end of Haff's law (the peak of the local slope) for θ and from \
 the onset of clustering (the mean mass above twice its initial value for good) for ζ, at \
 least half a decade long (docs/analysis.md). ± is the jackknife error over the runs, [..] the \
