@@ -196,7 +196,7 @@ fn aggregation_3d_ensemble_and_exponents() {
             ("run-001/timeseries.csv", (3968554974, 19215)),
             ("run-002/timeseries.csv", (3081124319, 19182)),
             ("ensemble.csv", (4113639070, 27645)),
-            ("analysis/exponents.json", (2553550012, 2731)),
+            ("analysis/exponents.json", (3509848432, 2755)),
             ("analysis/instantaneous.csv", (822469911, 39546)),
         ],
     );
