@@ -29,7 +29,8 @@ fn main() -> ExitCode {
                 eprintln!("{error}");
                 return ExitCode::from(130);
             }
-            eprintln!("error: {error}");
+            // The whole chain: a context alone ("fig11: d = 2") does not say what went wrong.
+            eprintln!("error: {error:#}");
             if error.downcast_ref::<UsageError>().is_some() {
                 ExitCode::from(2)
             } else {
