@@ -155,8 +155,9 @@ pub fn cluster_sensitivity(
                     zeta_sys: Some(f.zeta_sys),
                     shift: base_zeta.map(|b| f.zeta - b),
                     shift_err,
-                    zeta_ics: f.ics.zeta_ics,
-                    zeta_ics_err: f.ics.zeta_ics_err,
+                    // Without a baseline plateau there are no common samples to compare on.
+                    zeta_ics: base_ics.and(f.ics.zeta_ics),
+                    zeta_ics_err: base_ics.and(f.ics.zeta_ics_err),
                     zeta_ics_shift: f.ics.zeta_ics.zip(base_ics).map(|(v, b)| v - b),
                     zeta_ics_shift_err: ics_shift_err,
                     error: None,
