@@ -108,7 +108,9 @@ impl ExploreArgs {
             elastic_below: Some(m.elastic_below),
             velocities: Some(m.velocities),
             t_end: None,
+            stops: Vec::new(),
             color_by: None,
+            watch: None,
         })
     }
 }

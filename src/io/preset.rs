@@ -11,8 +11,10 @@
 //! tc = 1e-5              # collapse guard
 //! elastic-below = 0.0    # collapse guard
 //! velocities = "gaussian"  # or "uniform"
-//! t-end = 10000          # how long the system is meant to run
+//! t-end = 1000           # how long the system is meant to run
+//! stops = [100]          # the explorer also pauses at these times, before t-end
 //! color-by = "mass"      # the explorer's colouring: mass | diameter | speed | density
+//! watch = "..."          # what a student should watch: a few sentences, shown by the explorer
 //! name = "fig1"          # defaults to the file name without .toml
 //! ```
 //!
@@ -41,9 +43,15 @@ pub const KEYS: &[&str] = &[
     "elastic-below",
     "velocities",
     "t-end",
+    "stops",
     "color-by",
+    "watch",
     "name",
 ];
+
+/// The most characters a `watch` text may have: a few sentences, which the explorer's panel
+/// shows whole.
+pub const WATCH_MAX_CHARS: usize = 800;
 
 /// The presets compiled into the binary: name and TOML text.
 pub const BUILTIN: &[(&str, &str)] = &[
@@ -100,7 +108,10 @@ pub struct Preset {
     pub elastic_below: Option<f64>,
     pub velocities: Option<VelocityDistribution>,
     pub t_end: Option<f64>,
+    #[serde(default)]
+    pub stops: Vec<f64>,
     pub color_by: Option<PresetColor>,
+    pub watch: Option<String>,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -180,11 +191,49 @@ impl Preset {
                 .file_stem()
                 .map_or_else(|| origin.to_string(), |s| s.to_string_lossy().into_owned());
         }
-        preset.config().map_err(|e| PresetError::Invalid {
+        let invalid = |message: String| PresetError::Invalid {
             origin: origin.to_string(),
-            message: e.to_string(),
-        })?;
+            message,
+        };
+        preset.config().map_err(|e| invalid(e.to_string()))?;
+        preset.check_times().map_err(invalid)?;
+        if let Some(watch) = &preset.watch {
+            check_watch(watch).map_err(invalid)?;
+        }
         Ok(preset)
+    }
+
+    /// `t-end` and `stops` are times the explorer can pause at: finite, positive, the stops
+    /// in order and before the end.
+    fn check_times(&self) -> Result<(), String> {
+        let positive = |t: f64| t > 0.0 && t.is_finite();
+        if let Some(t) = self.t_end
+            && !positive(t)
+        {
+            return Err(format!("t-end = {t} is not allowed; use a finite time > 0"));
+        }
+        if let Some(&t) = self.stops.iter().find(|&&t| !positive(t)) {
+            return Err(format!("stops: {t} is not allowed; use finite times > 0"));
+        }
+        if let Some(w) = self.stops.windows(2).find(|w| w[0] >= w[1]) {
+            return Err(format!(
+                "stops: {} comes after {}; list the times in increasing order",
+                w[1], w[0]
+            ));
+        }
+        if let (Some(&last), Some(end)) = (self.stops.last(), self.t_end)
+            && last >= end
+        {
+            return Err(format!(
+                "stops: {last} is not before t-end = {end}; stops are the pauses on the way"
+            ));
+        }
+        Ok(())
+    }
+
+    /// The explorer's pauses: the stops, then the end.
+    pub fn pauses(&self) -> Vec<f64> {
+        self.stops.iter().copied().chain(self.t_end).collect()
     }
 
     /// The preset as command-line flags; keys left out take the flags' defaults.
@@ -208,6 +257,20 @@ impl Preset {
     pub fn config(&self) -> anyhow::Result<SimConfig> {
         self.model_args().to_config()
     }
+}
+
+/// A `watch` text is something to read: not blank, and short enough for the explorer's panel.
+fn check_watch(text: &str) -> Result<(), String> {
+    if text.trim().is_empty() {
+        return Err("watch is empty; write what a student should look at, or leave it out".into());
+    }
+    let chars = text.chars().count();
+    if chars > WATCH_MAX_CHARS {
+        return Err(format!(
+            "watch has {chars} characters; keep it to a few sentences, at most {WATCH_MAX_CHARS}"
+        ));
+    }
+    Ok(())
 }
 
 /// `ModelArgs` as clap fills it with no flags given: the defaults live in one place, the flags.
@@ -278,6 +341,36 @@ mod tests {
         for text in cases {
             let message = Preset::parse(text, "bad.toml").unwrap_err().to_string();
             assert!(message.contains("bad.toml"), "{message}");
+            assert!(!message.contains('\n'), "one sentence: {message}");
+        }
+    }
+
+    #[test]
+    fn stops_and_watch_are_read_and_checked() {
+        let base = "description = \"x\"\nmodel = \"bam\"\ndim = 2\nphi = 0.1\nn = 100\n";
+        let p = Preset::parse(
+            &format!("{base}t-end = 1000\nstops = [10, 100]\nwatch = \"Look. Then look again.\"\n"),
+            "mine.toml",
+        )
+        .unwrap();
+        assert_eq!(p.pauses(), vec![10.0, 100.0, 1000.0]);
+        assert_eq!(p.watch.as_deref(), Some("Look. Then look again."));
+        let long = "a".repeat(WATCH_MAX_CHARS + 1);
+        for (extra, says) in [
+            ("watch = \"  \"", "watch is empty"),
+            ("watch = 3", "invalid type"),
+            (&format!("watch = \"{long}\"") as &str, "at most 800"),
+            ("stops = [100, 10]", "increasing order"),
+            ("stops = [-1]", "finite times > 0"),
+            ("stops = 5", "invalid type"),
+            ("t-end = 50\nstops = [100]", "not before t-end"),
+            ("t-end = 0", "t-end = 0"),
+        ] {
+            let message = Preset::parse(&format!("{base}{extra}\n"), "mine.toml")
+                .unwrap_err()
+                .to_string();
+            assert!(message.contains("mine.toml"), "{message}");
+            assert!(message.contains(says), "{extra}: {message}");
             assert!(!message.contains('\n'), "one sentence: {message}");
         }
     }
