@@ -8,9 +8,10 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 use clump::explorer::channel::triple_buffer;
+use clump::explorer::limits::{self, MIN_CLUSTERS};
 use clump::explorer::worker::{
-    Command as SimCommand, Frame, Report, RunState, SPACETIME_DT0, SPACETIME_ROWS, Worker,
-    WorkerOptions,
+    Command as SimCommand, Frame, Pause, Report, RunState, SPACETIME_DT0, SPACETIME_ROWS, Speed,
+    Worker, WorkerOptions,
 };
 use clump::render::Palette;
 use clump::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
@@ -50,7 +51,7 @@ fn wait_frame(worker: &mut Worker, timeout: Duration, done: impl Fn(&Frame) -> b
 /// Runs the worker until the simulation pauses itself at time `t`.
 fn run_until_paused_at(worker: &mut Worker, t: f64, timeout: Duration) {
     worker.send(SimCommand::PauseAt(Some(t)));
-    wait_frame(worker, timeout, |f| f.state == RunState::Paused);
+    wait_frame(worker, timeout, |f| f.state.is_paused());
 }
 
 #[test]
@@ -80,7 +81,7 @@ fn the_simulation_runs_on_while_nobody_takes_frames_and_the_newest_one_wins() {
     std::thread::sleep(Duration::from_secs(3));
     assert!(worker.send(SimCommand::Pause));
     let paused = wait_frame(&mut worker, Duration::from_secs(20), |f| {
-        f.state == RunState::Paused
+        f.state.is_paused()
     });
     assert!(
         paused.counters.collisions > first.counters.collisions + 1000,
@@ -115,7 +116,7 @@ fn commands_arrive_in_order() {
     }
     // Only in this order does the run end as run 2 of system b, paused at exactly t = 0.3.
     let frame = wait_frame(&mut worker, Duration::from_secs(20), |f| {
-        f.run == 2 && f.state == RunState::Paused && f.snapshot.time == 0.3
+        f.run == 2 && f.state.is_paused() && f.snapshot.time == 0.3
     });
     assert_eq!(frame.snapshot.len(), 800);
     let mut starts = Vec::new();
@@ -167,6 +168,106 @@ fn shutdown_is_prompt_while_the_simulation_runs_flat_out() {
     );
 }
 
+// ---- finite size ----
+
+fn aggregation(dim: usize, phi: f64, n: usize) -> SimConfig {
+    SimConfig::new(
+        Model::Bam,
+        dim,
+        phi,
+        SystemSize::Particles(n),
+        1.0,
+        CollapseGuard::default(),
+        1,
+        VelocityDistribution::Gaussian,
+    )
+    .unwrap()
+}
+
+/// The finite-size reports among the reports waiting.
+fn finite_size_reports(worker: &Worker) -> Vec<limits::FiniteSize> {
+    worker
+        .reports()
+        .filter_map(|r| match r {
+            Report::FiniteSize { reached, .. } => Some(reached),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn an_aggregation_pauses_at_finite_size_with_the_reason_and_goes_on_when_asked() {
+    // 2D φ = 0.1: even one sphere of all the mass is below half the box, so only the cluster
+    // rule ends this run before a single sphere is left.
+    let mut worker = Worker::spawn(aggregation(2, 0.1, 1000), WorkerOptions::default()).unwrap();
+    let paused = wait_frame(&mut worker, Duration::from_secs(30), |f| {
+        f.state != RunState::Running
+    });
+    let RunState::Paused(Pause::FiniteSize(reached)) = &paused.state else {
+        panic!("paused for finite size, not {}", paused.state);
+    };
+    assert!(
+        paused.measurements.n_particles < MIN_CLUSTERS as usize,
+        "{} spheres left",
+        paused.measurements.n_particles
+    );
+    assert_eq!(
+        paused.snapshot.time, reached.time,
+        "paused at the sample that met the rule"
+    );
+    assert!(
+        reached.why.contains("fewer than 100 spheres"),
+        "{}",
+        reached.why
+    );
+    assert!(
+        paused
+            .state
+            .to_string()
+            .starts_with("paused: finite size reached at t = "),
+        "{}",
+        paused.state
+    );
+    assert_eq!(finite_size_reports(&worker), vec![reached.clone()]);
+    // Asked to, it runs on past the limit without pausing for it again, to the last merger.
+    worker.send(SimCommand::Run);
+    let end = wait_frame(&mut worker, Duration::from_secs(30), |f| {
+        matches!(f.state, RunState::Stopped(_))
+    });
+    assert_eq!(end.measurements.n_particles, 1);
+    assert!(
+        end.state
+            .to_string()
+            .contains("one sphere holds all the mass"),
+        "{}",
+        end.state
+    );
+    assert!(finite_size_reports(&worker).is_empty(), "reported once");
+    assert!(worker.shutdown());
+}
+
+#[test]
+fn the_engines_own_limit_stops_the_run_as_finite_size() {
+    // 1D φ = 0.9 with 50 rods: too few for the cluster rule; a rod reaches half the box first.
+    let mut worker = Worker::spawn(aggregation(1, 0.9, 50), WorkerOptions::default()).unwrap();
+    let stopped = wait_frame(&mut worker, Duration::from_secs(30), |f| {
+        f.state != RunState::Running
+    });
+    let RunState::Stopped(reason) = &stopped.state else {
+        panic!("stopped, not {}", stopped.state);
+    };
+    assert!(reason.contains("finite size reached"), "{reason}");
+    assert!(reason.contains(limits::ADVICE), "what to change: {reason}");
+    let reports = finite_size_reports(&worker);
+    assert_eq!(reports.len(), 1);
+    assert!(
+        reports[0].why.contains("half the box"),
+        "{}",
+        reports[0].why
+    );
+    assert!(worker.shutdown());
+}
+
 // ---- exports ----
 
 fn system(model: Model, dim: usize, phi: f64, n: usize, seed: u64) -> SimConfig {
@@ -212,7 +313,17 @@ fn wait_exported(worker: &Worker) -> PathBuf {
 /// Exports `config` from a worker (paused at t = 1, or while running once past t = 0.5), then
 /// continues the folder with the real `clump run --resume`.
 fn export_and_resume(name: &str, config: SimConfig, paused: bool) {
-    let mut worker = Worker::spawn(config.clone(), WorkerOptions::default()).unwrap();
+    // Running, at an even pace: flat out, the aggregation would reach its finite size and pause
+    // before the export.
+    let options = WorkerOptions {
+        speed: if paused {
+            Speed::FlatOut
+        } else {
+            Speed::Rate(2.0)
+        },
+        ..WorkerOptions::default()
+    };
+    let mut worker = Worker::spawn(config.clone(), options).unwrap();
     if paused {
         run_until_paused_at(&mut worker, 1.0, Duration::from_secs(60));
     } else {
@@ -496,7 +607,7 @@ fn a_new_space_time_view_restarts_the_rows_drawn_its_way() {
     worker.send(SimCommand::PauseAt(Some(2.0)));
     worker.send(SimCommand::Run);
     wait_frame(&mut worker, Duration::from_secs(60), |f| {
-        f.state == RunState::Paused && f.snapshot.time >= 2.0
+        f.state.is_paused() && f.snapshot.time >= 2.0
     });
     rows.extend(worker.reports().filter_map(row));
     assert!(worker.shutdown());
@@ -740,6 +851,31 @@ fn the_window_shows_1d_and_3d_systems() {
         let n = coloured(&image, scene);
         assert!(n > least, "{name}: {n} coloured pixels in the scene");
     }
+}
+
+/// The `final:` line the explorer prints with --frames.
+fn final_line(stdout: &str) -> &str {
+    stdout
+        .lines()
+        .find(|l| l.starts_with("final:"))
+        .unwrap_or_else(|| panic!("no final line in {stdout}"))
+}
+
+#[test]
+fn the_final_state_says_why_the_run_paused() {
+    if !can_open_a_window("the explorer's pause-reason window test") {
+        return;
+    }
+    let bam = [
+        "--model", "bam", "--dim", "2", "--phi", "0.2", "--n", "2000",
+    ];
+    let (_, stdout) = run_smoke("finite-size", &bam, "30");
+    let line = final_line(&stdout);
+    assert!(
+        line.contains("paused: finite size reached at t = ")
+            && line.contains("fewer than 100 spheres"),
+        "{line}"
+    );
 }
 
 // ---- the command line ----

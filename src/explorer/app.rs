@@ -52,9 +52,9 @@ pub struct Outcome {
     pub plots_rect: Option<[f32; 4]>,
     pub collision_rate: f64,
     /// The simulated time of the last frame, and whether the run went on, was paused or was
-    /// stopped (with the reason).
+    /// stopped, with the reason.
     pub time: f64,
-    pub state: Option<RunState>,
+    pub state: Option<String>,
 }
 
 /// Opens the window and runs until it is closed (or the frames asked for are done).
@@ -218,7 +218,7 @@ impl App {
             plots_rect: self.panels.plots_rect.map(px),
             collision_rate: frame.map_or(0.0, |f| f.collision_rate),
             time: frame.map_or(0.0, |f| f.measurements.time),
-            state: frame.map(|f| f.state.clone()),
+            state: self.panels.state_text(),
         }
     }
 
@@ -248,10 +248,14 @@ impl App {
             self.panels.report_error(e.to_string());
             None
         });
-        let last = self
-            .options
-            .frames
-            .is_some_and(|n| self.counted + 1 >= n && self.panels.plotted_points() >= 2);
+        // A run that has paused or stopped draws nothing new to wait for.
+        let settled = self
+            .panels
+            .frame()
+            .is_some_and(|f| f.state != RunState::Running);
+        let last = self.options.frames.is_some_and(|n| {
+            self.counted + 1 >= n && (self.panels.plotted_points() >= 2 || settled)
+        });
         let shown = self.panels.frame().is_some() && scale.is_some();
         let screenshot = if last && shown {
             self.options.screenshot.clone()

@@ -12,6 +12,7 @@
 mod app;
 mod capture;
 pub mod channel;
+pub mod limits;
 pub mod scene;
 pub mod series;
 mod ui;
@@ -23,7 +24,7 @@ use clap::Args;
 
 use crate::cli::{ModelArgs, usage};
 use crate::io::preset::{Preset, flag_defaults};
-use worker::{RunState, Speed, Worker};
+use worker::{Speed, Worker};
 
 /// The preset shown when no system is given (also `clump` with no subcommand).
 pub const DEFAULT_PRESET: &str = "clustering";
@@ -188,15 +189,11 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
                 format!("{:.0},{:.0},{:.0},{:.0}", r[0], r[1], r[2], r[3])
             })
         };
-        let state = match &outcome.state {
-            Some(RunState::Running) => "running".to_string(),
-            Some(RunState::Paused) => "paused".to_string(),
-            Some(RunState::Stopped(reason)) => format!("stopped: {reason}"),
-            None => "not started".to_string(),
-        };
         println!(
-            "final: t = {:.6e}, N = {}, {state}",
-            outcome.time, outcome.particles
+            "final: t = {:.6e}, N = {}, {}",
+            outcome.time,
+            outcome.particles,
+            outcome.state.as_deref().unwrap_or("not started")
         );
         println!(
             "layout: scene {} plots {}",

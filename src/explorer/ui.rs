@@ -11,16 +11,17 @@ use std::path::PathBuf;
 use egui::{Color32, Key, Pos2, Rect, RichText, Sense, Stroke, TextureId, Vec2};
 use egui_plot::{
     AxisHints, Bar, BarChart, Corner, GridInput, GridMark, HLine, Legend, Line, LineStyle, Plot,
-    PlotPoints,
+    PlotPoints, PlotUi, Span,
 };
 
+use super::limits::{self, FiniteSize};
 use super::scene::{Picked, SceneCamera};
 use super::series::{
     self, History, VelocityHistogram, cpy_exponent, guide_line, local_slopes, log_log,
     maxwell_boltzmann, velocity_histogram,
 };
 use super::worker::{
-    Command, Frame, Report, RunState, SPACETIME_ROWS, SPACETIME_WIDTH, SpacetimeView, Speed,
+    Command, Frame, Pause, Report, RunState, SPACETIME_ROWS, SPACETIME_WIDTH, SpacetimeView, Speed,
     WorkerOptions,
 };
 use crate::cli::ModelArgs;
@@ -35,6 +36,8 @@ pub const ENERGY_COLOR: Color32 = Color32::from_rgb(255, 128, 0);
 pub const MASS_COLOR: Color32 = Color32::from_rgb(0, 170, 255);
 const GUIDE_COLOR: Color32 = Color32::from_gray(150);
 const ERROR_COLOR: Color32 = Color32::from_rgb(255, 90, 90);
+/// The finite-size band and banner: amber, apart from the curves' orange and blue.
+const LIMIT_COLOR: Color32 = Color32::from_rgb(230, 190, 60);
 
 /// How many decades of t the power-law guides span, back from the newest point.
 const GUIDE_DECADES: f64 = 1.5;
@@ -224,6 +227,8 @@ pub struct Panels {
     rate_log10: f64,
     step_dt: f64,
     pause_at: Option<f64>,
+    /// When the run met the finite-size rule.
+    finite_size: Option<FiniteSize>,
     coloring: Coloring,
     camera: SceneCamera,
     history: History,
@@ -274,7 +279,6 @@ impl Panels {
             validated: None,
             elastic_below: config.guard.elastic_below,
             camera: SceneCamera::whole_box(config.dim, config.box_len),
-            config,
             presets,
             running: start_running,
             flat_out: speed == Speed::FlatOut,
@@ -284,6 +288,8 @@ impl Panels {
             },
             step_dt: 1.0,
             pause_at: preset.t_end,
+            finite_size: None,
+            config,
             coloring: Coloring {
                 by: color_by,
                 log_scale: matches!(color_by, ColorBy::Mass | ColorBy::Diameter),
@@ -349,6 +355,7 @@ impl Panels {
                 self.config = config;
                 self.awaiting_start = false;
                 self.stopped = None;
+                self.finite_size = None;
                 self.history.clear();
                 self.picked = None;
                 self.frame = None;
@@ -368,6 +375,9 @@ impl Panels {
                 row,
             } if run == self.run && !self.awaiting_start && view == self.spacetime.view_number => {
                 self.add_spacetime_row(time, index as f64 * dt, dt, row)
+            }
+            Report::FiniteSize { run, reached } if run == self.run && !self.awaiting_start => {
+                self.finite_size = Some(reached)
             }
             Report::Exported { result, .. } => {
                 self.report_export(result.map_err(|e| format!("checkpoint not written: {e}")))
@@ -392,7 +402,7 @@ impl Panels {
         if frame.run != self.run || self.awaiting_start {
             return;
         }
-        if frame.state == RunState::Paused {
+        if frame.state.is_paused() {
             self.running = false;
         }
         self.histogram = velocity_histogram(&frame.snapshot, 40);
@@ -671,10 +681,18 @@ impl Panels {
                     .first()
                     .map_or(1.0, |r0| m.kinetic_energy / r0.kinetic_energy);
                 // A rate only while the system moves (running, or stepping while paused).
+                let idle = f.collision_rate == 0.0;
                 let pace = match &f.state {
-                    RunState::Stopped(_) => format!("{:>20}", "stopped"),
-                    RunState::Paused if f.collision_rate == 0.0 => format!("{:>20}", "paused"),
-                    _ => format!("{:>9.3e} collisions/s", f.collision_rate),
+                    RunState::Stopped(_) if self.finite_size.is_some() => "finite size reached",
+                    RunState::Stopped(_) => "stopped",
+                    RunState::Paused(Pause::FiniteSize(_)) if idle => "finite size reached",
+                    RunState::Paused(_) if idle => "paused",
+                    _ => "",
+                };
+                let pace = if pace.is_empty() {
+                    format!("{:>9.3e} collisions/s", f.collision_rate)
+                } else {
+                    format!("{pace:>20}")
                 };
                 ui.monospace(format!(
                     "t = {:<11.5}  collisions = {:<11}  N = {:<8}  E/E0 = {energy:<9.3e}  \
@@ -682,10 +700,48 @@ impl Panels {
                     m.time, m.collisions, m.n_particles, self.fps
                 ));
             }
-            if let Some(reason) = &self.stopped {
+            // A finite-size stop has the banner over the scene instead.
+            if let (Some(reason), None) = (&self.stopped, &self.finite_size) {
                 ui.colored_label(ERROR_COLOR, format!("stopped: {reason}"));
             }
         });
+    }
+
+    /// The state of the run in words, with the reason for a pause.
+    pub fn state_text(&self) -> Option<String> {
+        Some(self.frame.as_ref()?.state.to_string())
+    }
+
+    /// The note over the scene: why the run waits, and what to do.
+    fn banner(&self) -> Option<(String, String, Color32)> {
+        let frame = self.frame.as_ref()?;
+        if let (Some(_), Some(reached)) = (&self.stopped, &self.finite_size) {
+            return Some((
+                format!("Finite size: the run ends at t = {:.4e}", reached.time),
+                format!(
+                    "{}. The engine cannot go on; {}.",
+                    capitalised(&reached.why),
+                    limits::ADVICE
+                ),
+                LIMIT_COLOR,
+            ));
+        }
+        let RunState::Paused(pause) = &frame.state else {
+            return None;
+        };
+        match pause {
+            Pause::FiniteSize(reached) => Some((
+                format!("Finite size reached at t = {:.4e}", reached.time),
+                format!(
+                    "{}. From here on the box, not the dynamics, sets what happens: the plots \
+                     shade these times. {}; Run goes on regardless.",
+                    capitalised(&reached.why),
+                    capitalised(limits::ADVICE)
+                ),
+                LIMIT_COLOR,
+            )),
+            Pause::At(_) | Pause::Asked => None,
+        }
     }
 
     fn speed(&self) -> Speed {
@@ -956,9 +1012,12 @@ impl Panels {
             _ => (-2.0, 0.0),
         };
         let height = ((ui.available_height() - 120.0) / 4.0).max(80.0);
+        let limit = self.finite_size.as_ref().map(|f| f.time.log10());
+        let marks = |plot: &mut PlotUi| time_marks(plot, limit);
 
         ui.label(RichText::new("E(t) / E0").color(ENERGY_COLOR));
         log_plot("energy", "E/E0", height, Corner::LeftBottom).show(ui, |plot| {
+            marks(plot);
             if let Some(&last) = energy.last() {
                 plot.line(dashed_guide(
                     guide_line(last, -s, guide_range(&energy)),
@@ -978,6 +1037,7 @@ impl Panels {
         };
         ui.label(RichText::new(mass_label).color(MASS_COLOR));
         log_plot("mass", "m", height, Corner::LeftTop).show(ui, |plot| {
+            marks(plot);
             if let Some(&last) = mass.last() {
                 plot.line(dashed_guide(
                     guide_line(last, s, guide_range(&mass)),
@@ -1009,6 +1069,7 @@ impl Panels {
             .allow_zoom(false)
             .allow_scroll(false)
             .show(ui, |plot| {
+                marks(plot);
                 plot.hline(
                     HLine::new(format!("CPY {s:.3}"), s)
                         .color(GUIDE_COLOR)
@@ -1120,6 +1181,12 @@ impl Panels {
             painter.circle_stroke(at, 8.0, Stroke::new(2.0, Color32::WHITE));
         }
 
+        if let Some((title, body, accent)) = self.banner() {
+            // In 1D the top holds the rods of the present; the bottom is free.
+            let at_top = self.config.dim != 1;
+            banner(&painter, rect, at_top, &title, &body, accent);
+        }
+
         let size = [strip.width(), strip.height()];
         if response.dragged() {
             let d = response.drag_delta();
@@ -1205,6 +1272,63 @@ impl Panels {
     }
 }
 
+/// The times past the finite-size limit as a band (in log10 t).
+fn time_marks(plot: &mut PlotUi, limit: Option<f64>) {
+    if let Some(from) = limit {
+        plot.span(
+            Span::new("finite size", from..=f64::INFINITY)
+                .fill(LIMIT_COLOR.gamma_multiply(0.18))
+                .border_color(LIMIT_COLOR)
+                .border_width(1.5),
+        );
+    }
+}
+
+/// A note over the top or the bottom of the scene: a title, then wrapped text.
+fn banner(
+    painter: &egui::Painter,
+    area: Rect,
+    at_top: bool,
+    title: &str,
+    body: &str,
+    accent: Color32,
+) {
+    let width = (area.width() - 24.0).clamp(40.0, 560.0);
+    let title = painter.layout(
+        title.to_string(),
+        egui::FontId::proportional(15.0),
+        accent,
+        width,
+    );
+    let body = painter.layout(
+        body.to_string(),
+        egui::FontId::proportional(13.0),
+        Color32::from_gray(235),
+        width,
+    );
+    let size = Vec2::new(
+        title.size().x.max(body.size().x),
+        title.size().y + 4.0 + body.size().y,
+    );
+    let y = if at_top {
+        area.min.y + 12.0
+    } else {
+        area.max.y - 12.0 - size.y
+    };
+    let at = Pos2::new(area.center().x - size.x / 2.0, y);
+    let backing = Rect::from_min_size(at, size).expand(8.0);
+    painter.rect_filled(backing, 4.0, Color32::from_black_alpha(215));
+    painter.rect_stroke(
+        backing,
+        4.0,
+        Stroke::new(1.5, accent),
+        egui::StrokeKind::Outside,
+    );
+    let below = at + Vec2::new(0.0, title.size().y + 4.0);
+    painter.galley(at, title, accent);
+    painter.galley(below, body, Color32::from_gray(235));
+}
+
 /// Text on a dark backing, legible over the space-time diagram.
 fn axis_label(painter: &egui::Painter, at: Pos2, align: egui::Align2, text: String) {
     let galley =
@@ -1228,6 +1352,14 @@ fn text_field(ui: &mut egui::Ui, text: &mut String, bad: bool) {
             egui::StrokeKind::Outside,
         );
     }
+}
+
+/// `text` with its first letter in upper case, to begin a sentence.
+fn capitalised(text: &str) -> String {
+    let mut chars = text.chars();
+    chars
+        .next()
+        .map_or_else(String::new, |c| c.to_uppercase().chain(chars).collect())
 }
 
 fn round_sig(x: f64, digits: i32) -> f64 {
@@ -1498,16 +1630,13 @@ mod tests {
         assert!(pass(&ctx, &mut p, vec![]).is_empty());
     }
 
-    #[test]
-    fn frames_of_a_replaced_run_are_dropped() {
-        let mut p = panels();
-        let config = p.config.clone();
-        p.on_report(Report::Started { run: 3, config });
-        let frame = |run| Frame {
+    /// A frame of run `run` at time `t` in `state`, of no particles.
+    fn frame(run: u64, t: f64, state: RunState) -> Frame {
+        Frame {
             run,
             snapshot: crate::snapshot::Snapshot::default(),
             measurements: crate::sim::Measurements {
-                time: 0.0,
+                time: t,
                 collisions: 0,
                 n_particles: 0,
                 kinetic_energy: 0.0,
@@ -1518,12 +1647,83 @@ mod tests {
             },
             counters: Default::default(),
             collision_rate: 0.0,
-            state: RunState::Running,
-        };
-        p.on_frame(frame(2));
+            state,
+        }
+    }
+
+    #[test]
+    fn frames_of_a_replaced_run_are_dropped() {
+        let mut p = panels();
+        let config = p.config.clone();
+        p.on_report(Report::Started { run: 3, config });
+        p.on_frame(frame(2, 0.0, RunState::Running));
         assert!(p.frame().is_none());
-        p.on_frame(frame(3));
+        p.on_frame(frame(3, 0.0, RunState::Running));
         assert_eq!(p.frame().map(|f| f.run), Some(3));
+    }
+
+    /// Every text one pass of the panels draws.
+    fn texts(ctx: &egui::Context, panels: &mut Panels) -> Vec<String> {
+        fn collect(shape: &egui::Shape, out: &mut Vec<String>) {
+            match shape {
+                egui::Shape::Text(text) => out.push(text.galley.text().to_string()),
+                egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| collect(s, out)),
+                _ => {}
+            }
+        }
+        let input = egui::RawInput {
+            screen_rect: Some(Rect::from_min_size(Pos2::ZERO, Vec2::new(1280.0, 800.0))),
+            ..Default::default()
+        };
+        let mut output = ctx.run_ui(input, |ui| {
+            panels.show(
+                ui,
+                SceneImage {
+                    texture: None,
+                    scale: None,
+                },
+            );
+        });
+        output.textures_delta.clear();
+        let mut out = Vec::new();
+        for clipped in &output.shapes {
+            collect(&clipped.shape, &mut out);
+        }
+        out
+    }
+
+    /// Panels for a built-in preset, its run started.
+    fn started(name: &str, speed: Speed) -> Panels {
+        let preset = Preset::load(name).unwrap();
+        let config = preset.config().unwrap();
+        let mut p = Panels::new(&preset, config.clone(), true, speed);
+        p.on_report(Report::Started { run: 0, config });
+        p
+    }
+
+    #[test]
+    fn finite_size_is_said_in_the_status_line_and_a_banner() {
+        let ctx = egui::Context::default();
+        let mut p = started("aggregation-2d", Speed::FlatOut);
+        let reached = FiniteSize {
+            time: 1467.8,
+            why: "fewer than 100 spheres are left (99)".into(),
+        };
+        p.on_report(Report::FiniteSize {
+            run: 0,
+            reached: reached.clone(),
+        });
+        p.on_frame(frame(
+            0,
+            reached.time,
+            RunState::Paused(Pause::FiniteSize(reached)),
+        ));
+        let shown = texts(&ctx, &mut p);
+        let has = |part: &str| shown.iter().any(|t| t.contains(part));
+        assert!(has("finite size reached  "), "status line: {shown:?}");
+        assert!(has("Finite size reached at t = 1.4678e3"), "{shown:?}");
+        assert!(has("bigger box"), "what to change: {shown:?}");
+        assert!(has("finite size"), "the plots' band: {shown:?}");
     }
 
     /// A 1D system of two rods, at time `t`.

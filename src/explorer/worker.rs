@@ -13,12 +13,13 @@ use std::thread::JoinHandle;
 use std::time::{Duration, Instant};
 
 use super::channel::{Publisher, Subscriber, triple_buffer};
+use super::limits::{self, FiniteSize};
 use crate::cli::run::{Handover, write_resumable};
 use crate::observe::sensitivity::ClusterRow;
 use crate::observe::{self, ClusterDefinition, Observation, Observer, Row};
 use crate::render::spacetime::RodRow;
 use crate::render::{Camera2d, Coloring};
-use crate::sim::{AnySimulation, Counters, Measurements, SimConfig};
+use crate::sim::{AnySimulation, Counters, Measurements, Model, SimConfig};
 use crate::snapshot::Snapshot;
 
 /// How fast simulated time runs.
@@ -67,9 +68,39 @@ pub struct SpacetimeView {
 #[derive(Clone, Debug, PartialEq)]
 pub enum RunState {
     Running,
-    Paused,
-    /// The run cannot go on (finite-size limit, collapse, failed set-up); only a reset helps.
+    Paused(Pause),
+    /// The run cannot go on (the engine's finite-size limit, collapse, failed set-up); only a
+    /// reset helps.
     Stopped(String),
+}
+
+impl RunState {
+    pub fn is_paused(&self) -> bool {
+        matches!(self, RunState::Paused(_))
+    }
+}
+
+/// Why a run is paused.
+#[derive(Clone, Debug, PartialEq)]
+pub enum Pause {
+    /// Asked for: the pause command, a step done, a run set up to wait.
+    Asked,
+    /// The pause-at time, reached.
+    At(f64),
+    /// The finite-size rule ([`limits`]): the run may go on, past what the box can say.
+    FiniteSize(FiniteSize),
+}
+
+impl std::fmt::Display for RunState {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunState::Running => write!(f, "running"),
+            RunState::Paused(Pause::Asked) => write!(f, "paused"),
+            RunState::Paused(Pause::At(t)) => write!(f, "paused at the pause-at time t = {t:.6e}"),
+            RunState::Paused(Pause::FiniteSize(reached)) => write!(f, "paused: {reached}"),
+            RunState::Stopped(reason) => write!(f, "stopped: {reason}"),
+        }
+    }
 }
 
 /// The state of the simulation at one instant, for drawing.
@@ -96,6 +127,9 @@ pub enum Report {
     Sample { run: u64, row: Row, scheduled: bool },
     /// The run cannot go on, with the reason.
     Stopped { run: u64, reason: String },
+    /// The run reached its finite-size limit ([`limits`]); it comes once a run, before the
+    /// pause or stop it causes.
+    FiniteSize { run: u64, reached: FiniteSize },
     /// A row of the space-time diagram of a 1D system, drawn at time `time`, `index · dt`
     /// after the diagram's first row: rows come at even spacing in simulated time. `dt` is a
     /// power of two times [`SPACETIME_DT0`], so that `index · dt` is exact; it doubles whenever
@@ -186,7 +220,7 @@ impl Worker {
                     frames: publisher,
                     run: 0,
                     session: None,
-                    state: RunState::Paused,
+                    state: RunState::Paused(Pause::Asked),
                     step_until: None,
                     pause_at: None,
                     pace: Pace::new(),
@@ -253,6 +287,10 @@ struct Session {
     config: SimConfig,
     clusters: ClusterDefinition,
     initial_energy: f64,
+    /// The box's mass, for the finite-size rule.
+    total_mass: f64,
+    /// When the finite-size rule was met, if it was.
+    finite_size: Option<FiniteSize>,
     /// Index of the next scheduled sample: -1 for t = 0, then k for t_first · 10^(k / per_decade).
     next_sample: i64,
     /// The scheduled samples so far, and for the granular gas the rows of clusters.csv at the
@@ -414,8 +452,7 @@ impl Looper {
                     Err(TryRecvError::Disconnected) => return,
                 }
             }
-            let busy = self.session.is_some()
-                && (self.state == RunState::Running || self.step_until.is_some());
+            let busy = self.session.is_some() && self.moving();
             if !busy {
                 // Nothing to do until told otherwise, once the samples taken are reported.
                 self.report_samples(true);
@@ -438,7 +475,7 @@ impl Looper {
     fn apply(&mut self, command: Command) {
         match command {
             Command::Run => {
-                if self.state == RunState::Paused {
+                if self.state.is_paused() {
                     self.state = RunState::Running;
                     self.step_until = None;
                     self.resume_clocks();
@@ -446,22 +483,22 @@ impl Looper {
                 }
             }
             Command::Pause => {
-                if self.state == RunState::Running || self.step_until.is_some() {
-                    self.state = RunState::Paused;
+                if self.moving() {
+                    self.state = RunState::Paused(Pause::Asked);
                     self.step_until = None;
                     self.report_samples(true);
                     self.publish();
                 }
             }
             Command::Step(dt) => {
-                if let (Some(session), RunState::Paused | RunState::Running) =
+                if let (Some(session), RunState::Paused(_) | RunState::Running) =
                     (&self.session, &self.state)
                     && dt > 0.0
                     && dt.is_finite()
                 {
                     let from = self.step_until.unwrap_or(session.sim.time());
                     self.step_until = Some(from + dt);
-                    self.state = RunState::Paused;
+                    self.state = RunState::Paused(Pause::Asked);
                     self.resume_clocks();
                 }
             }
@@ -495,6 +532,11 @@ impl Looper {
         }
     }
 
+    /// Whether the run advances: running, or stepping while paused.
+    fn moving(&self) -> bool {
+        self.state == RunState::Running || self.step_until.is_some()
+    }
+
     fn resume_clocks(&mut self) {
         self.pace.anchor = None;
         if let Some(s) = &self.session {
@@ -508,13 +550,15 @@ impl Looper {
         self.pace = Pace::new();
         match AnySimulation::new(&config) {
             Ok(sim) => {
-                let initial_energy = sim.measure().kinetic_energy;
+                let m = sim.measure();
                 self.session = Some(Session {
                     clusters: ClusterDefinition::paper(config.dim),
                     spacetime: (config.dim == 1).then(|| SpacetimeClock::starting_at(0.0)),
                     sim,
                     config: config.clone(),
-                    initial_energy,
+                    initial_energy: m.kinetic_energy,
+                    total_mass: m.total_mass,
+                    finite_size: None,
                     next_sample: -1,
                     rows: Vec::new(),
                     cluster_rows: Vec::new(),
@@ -524,7 +568,7 @@ impl Looper {
                 self.state = if running {
                     RunState::Running
                 } else {
-                    RunState::Paused
+                    RunState::Paused(Pause::Asked)
                 };
                 self.send(Report::Started {
                     run: self.run,
@@ -603,7 +647,15 @@ impl Looper {
         if let Err(e) = result {
             self.report_samples(true);
             self.sample_live();
-            self.stop(e.to_string());
+            let reason = match limits::box_limit(&e) {
+                Some(reached) => {
+                    let reason = format!("{reached}; {}", limits::ADVICE);
+                    self.reach_finite_size(reached);
+                    reason
+                }
+                None => e.to_string(),
+            };
+            self.stop(reason);
             self.publish();
             return None;
         }
@@ -612,11 +664,16 @@ impl Looper {
         self.spacetime_due();
         self.rate.update(collisions);
         let stepped = self.step_until.is_some_and(|until| now_t >= until);
-        let reached = pause_at.is_some_and(|p| now_t >= p);
-        if stepped || reached {
+        let reached = pause_at.filter(|&p| now_t >= p);
+        if !self.moving() || stepped || reached.is_some() {
             self.step_until = None;
-            if reached {
-                self.state = RunState::Paused;
+            if let Some(p) = reached
+                && matches!(
+                    self.state,
+                    RunState::Running | RunState::Paused(Pause::Asked)
+                )
+            {
+                self.state = RunState::Paused(Pause::At(p));
             }
             // A paused run has reported every scheduled sample it has taken.
             self.report_samples(true);
@@ -669,6 +726,9 @@ impl Looper {
             self.stop(e);
             return;
         }
+        let (model, total_mass) = (session.config.model, session.total_mass);
+        let mut reached = None;
+        let mut ended = false;
         for &row in &session.rows[first..] {
             let report = Report::Sample {
                 run: self.run,
@@ -677,7 +737,34 @@ impl Looper {
             };
             // The window may be gone; the thread then ends at the next command check.
             let _ = self.reports.send(report);
+            if let (None, None, Some(start)) =
+                (&session.finite_size, &reached, session.rows.first())
+            {
+                reached = limits::too_few_clusters(model, start, &row, total_mass);
+            }
+            ended |= model == Model::Bam && row.n_particles <= 1;
         }
+        if let Some(reached) = reached {
+            self.reach_finite_size(reached.clone());
+            if !matches!(self.state, RunState::Stopped(_)) {
+                self.step_until = None;
+                self.state = RunState::Paused(Pause::FiniteSize(reached));
+            }
+        }
+        if ended && !matches!(self.state, RunState::Stopped(_)) {
+            self.stop("one sphere holds all the mass: nothing can happen any more".into());
+        }
+    }
+
+    /// Notes and reports that the run met the finite-size rule.
+    fn reach_finite_size(&mut self, reached: FiniteSize) {
+        if let Some(session) = &mut self.session {
+            session.finite_size = Some(reached.clone());
+        }
+        self.send(Report::FiniteSize {
+            run: self.run,
+            reached,
+        });
     }
 
     /// Sends the space-time row whose time has come (the clock stands exactly on it after a
@@ -782,7 +869,7 @@ impl Looper {
         let Some(session) = &self.session else {
             return;
         };
-        let running = self.state == RunState::Running || self.step_until.is_some();
+        let running = self.moving();
         let frame = Frame {
             run: self.run,
             snapshot: session.sim.snapshot(),
