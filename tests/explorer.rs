@@ -10,8 +10,8 @@ use std::time::{Duration, Instant};
 use clump::explorer::channel::triple_buffer;
 use clump::explorer::limits::{self, MIN_CLUSTERS};
 use clump::explorer::worker::{
-    Command as SimCommand, Frame, Pause, Report, RunState, SPACETIME_DT0, SPACETIME_ROWS, Speed,
-    Worker, WorkerOptions,
+    Command as SimCommand, Frame, MAX_LAG, Pause, Report, RunState, SPACETIME_DT0, SPACETIME_ROWS,
+    Speed, Worker, WorkerOptions,
 };
 use clump::render::Palette;
 use clump::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
@@ -168,7 +168,7 @@ fn shutdown_is_prompt_while_the_simulation_runs_flat_out() {
     );
 }
 
-// ---- finite size ----
+// ---- finite size and pacing ----
 
 fn aggregation(dim: usize, phi: f64, n: usize) -> SimConfig {
     SimConfig::new(
@@ -265,6 +265,69 @@ fn the_engines_own_limit_stops_the_run_as_finite_size() {
         "{}",
         reports[0].why
     );
+    assert!(worker.shutdown());
+}
+
+#[test]
+fn log_time_pacing_advances_by_the_decades_asked_per_second() {
+    let (t_first, frame) = (0.01, 1.0 / 60.0);
+    let speed = Speed::Log(0.5);
+    // Frame by frame from t = 0: the time before t_first passes at once, then half a decade
+    // per second: 10 s of frames from 0.01 to 10³.
+    let mut t = 0.0;
+    let mut times = vec![];
+    for k in 1..=600 {
+        t = speed.due(t, frame, t_first);
+        if k % 120 == 0 {
+            times.push(t);
+        }
+    }
+    for (k, t) in times.iter().enumerate() {
+        let decades = (t / t_first).log10();
+        assert!(
+            (decades - (k + 1) as f64).abs() < 1e-9,
+            "after {} s: {decades} decades",
+            2 * (k + 1)
+        );
+    }
+    // The same time whether the clock counts frame by frame or from where it started.
+    assert!((speed.due(0.0, 10.0, t_first) / t - 1.0).abs() < 1e-12);
+    // Linear pacing adds time, and flat out is never held back.
+    assert_eq!(Speed::Rate(3.0).due(1.0, 2.0, t_first), 7.0);
+    assert_eq!(Speed::FlatOut.due(1.0, 0.0, t_first), f64::INFINITY);
+}
+
+#[test]
+fn paced_time_runs_at_most_a_quarter_second_ahead_of_the_engine() {
+    let speed = Speed::Log(1.0);
+    // The engine keeps up: the clock is not held back.
+    let (due, held) = speed.target(1.0, 0.1, 1.2, 0.01);
+    assert_eq!((due, held), (10f64.powf(0.1), false));
+    // The engine lags: paced time stands MAX_LAG of pacing ahead of it, and counts from there.
+    let (due, held) = speed.target(1.0, 5.0, 2.0, 0.01);
+    assert!(held);
+    assert!((due - 2.0 * 10f64.powf(MAX_LAG)).abs() < 1e-12);
+    let (due, held) = Speed::Rate(4.0).target(0.0, 10.0, 1.0, 0.01);
+    assert_eq!((due, held), (1.0 + 4.0 * MAX_LAG, true));
+}
+
+#[test]
+fn a_log_step_multiplies_the_time() {
+    let options = WorkerOptions {
+        start_running: false,
+        ..WorkerOptions::default()
+    };
+    let mut worker = Worker::spawn(gas(300, 7), options).unwrap();
+    // From t = 0 a factor counts from t_first.
+    worker.send(SimCommand::StepFactor(10.0));
+    let first = wait_frame(&mut worker, Duration::from_secs(20), |f| {
+        f.state.is_paused() && f.snapshot.time > 0.0
+    });
+    assert_eq!(first.snapshot.time, 0.01 * 10.0);
+    worker.send(SimCommand::StepFactor(2.5));
+    wait_frame(&mut worker, Duration::from_secs(20), |f| {
+        f.state.is_paused() && f.snapshot.time == 0.01 * 10.0 * 2.5
+    });
     assert!(worker.shutdown());
 }
 
@@ -867,7 +930,15 @@ fn the_final_state_says_why_the_run_paused() {
         return;
     }
     let bam = [
-        "--model", "bam", "--dim", "2", "--phi", "0.2", "--n", "2000",
+        "--model",
+        "bam",
+        "--dim",
+        "2",
+        "--phi",
+        "0.2",
+        "--n",
+        "2000",
+        "--flat-out",
     ];
     let (_, stdout) = run_smoke("finite-size", &bam, "30");
     let line = final_line(&stdout);
@@ -956,4 +1027,17 @@ fn model_flags_are_checked_like_clump_runs() {
         Some(2),
         "a preset and model flags conflict"
     );
+    for pace in [
+        &["--decades", "0"][..],
+        &["--decades", "inf"],
+        &["--speed", "1", "--flat-out"],
+        &["--decades", "1", "--speed", "1"],
+    ] {
+        let out = command()
+            .args(["explore", "--preset", "haff"])
+            .args(pace)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{pace:?}");
+    }
 }

@@ -29,6 +29,10 @@ use worker::{Speed, Worker};
 /// The preset shown when no system is given (also `clump` with no subcommand).
 pub const DEFAULT_PRESET: &str = "clustering";
 
+/// The default pace: half a decade of simulated time per wall second, so that the ten decades
+/// from t = 0.01 to 10⁸ take 20 s and a preset's few decades a few seconds each.
+pub const DEFAULT_DECADES: f64 = 0.5;
+
 #[derive(Args, Clone, Debug)]
 pub struct ExploreArgs {
     #[command(flatten)]
@@ -39,9 +43,16 @@ pub struct ExploreArgs {
         "model", "dim", "phi", "n", "box_len", "e", "seed", "tc", "elastic_below", "velocities",
     ])]
     pub preset: Option<String>,
-    /// Simulated time per wall-clock second (default: as fast as possible)
-    #[arg(long)]
+    /// Decades of simulated time per wall-clock second, from t = 0.01 on: the default pace
+    /// (0.5), which gives each decade of the power-law dynamics the same wall time
+    #[arg(long, conflicts_with_all = ["speed", "flat_out"])]
+    pub decades: Option<f64>,
+    /// Simulated time per wall-clock second, at an even pace
+    #[arg(long, conflicts_with = "flat_out")]
     pub speed: Option<f64>,
+    /// Run the simulation as fast as it goes
+    #[arg(long)]
+    pub flat_out: bool,
     /// Draw this many frames of the running system, print the frame rate and exit
     #[arg(long)]
     pub frames: Option<u64>,
@@ -150,6 +161,13 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
             "--speed {speed} must be a finite simulated time per second > 0"
         )));
     }
+    if let Some(decades) = args.decades
+        && !(decades > 0.0 && decades.is_finite())
+    {
+        return Err(usage(format!(
+            "--decades {decades} must be a finite number of decades per second > 0"
+        )));
+    }
     if args.frames == Some(0) {
         return Err(usage("--frames 0: give at least one frame"));
     }
@@ -159,7 +177,11 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
     let event_loop = winit::event_loop::EventLoop::new()
         .map_err(|e| anyhow::anyhow!("cannot open the explorer window: {e}"))?;
 
-    let speed = args.speed.map_or(Speed::FlatOut, Speed::Rate);
+    let speed = match (args.flat_out, args.speed, args.decades) {
+        (true, _, _) => Speed::FlatOut,
+        (_, Some(rate), _) => Speed::Rate(rate),
+        (_, _, decades) => Speed::Log(decades.unwrap_or(DEFAULT_DECADES)),
+    };
     let panels = ui::Panels::new(&preset, config.clone(), true, speed);
     let worker = Worker::spawn(config, panels.worker_options(speed))?;
     for command in panels.initial_commands() {

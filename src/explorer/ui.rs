@@ -11,9 +11,10 @@ use std::path::PathBuf;
 use egui::{Color32, Key, Pos2, Rect, RichText, Sense, Stroke, TextureId, Vec2};
 use egui_plot::{
     AxisHints, Bar, BarChart, Corner, GridInput, GridMark, HLine, Legend, Line, LineStyle, Plot,
-    PlotPoints, PlotUi, Span,
+    PlotPoints, PlotUi, Span, VLine,
 };
 
+use super::DEFAULT_DECADES;
 use super::limits::{self, FiniteSize};
 use super::scene::{Picked, SceneCamera};
 use super::series::{
@@ -43,6 +44,14 @@ const LIMIT_COLOR: Color32 = Color32::from_rgb(230, 190, 60);
 const GUIDE_DECADES: f64 = 1.5;
 /// Height of the live strip of rods above a 1D space-time diagram, in points.
 const STRIP_HEIGHT: f32 = 48.0;
+
+/// How the run controls pace simulated time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Pacing {
+    Log,
+    Linear,
+    FlatOut,
+}
 
 /// What the window must do on the panels' behalf.
 #[derive(Clone, Debug, PartialEq)]
@@ -222,10 +231,14 @@ pub struct Panels {
     config: SimConfig,
     presets: Vec<Preset>,
     running: bool,
-    flat_out: bool,
-    /// log10 of the simulated time per wall second.
+    pacing: Pacing,
+    /// log10 of the simulated time per wall second, in linear pacing.
     rate_log10: f64,
+    /// Decades of simulated time per wall second, in log pacing.
+    decades: f64,
     step_dt: f64,
+    /// The factor a step multiplies the time by, in log pacing.
+    step_factor: f64,
     pause_at: Option<f64>,
     /// When the run met the finite-size rule.
     finite_size: Option<FiniteSize>,
@@ -281,12 +294,21 @@ impl Panels {
             camera: SceneCamera::whole_box(config.dim, config.box_len),
             presets,
             running: start_running,
-            flat_out: speed == Speed::FlatOut,
+            pacing: match speed {
+                Speed::Log(_) => Pacing::Log,
+                Speed::Rate(_) => Pacing::Linear,
+                Speed::FlatOut => Pacing::FlatOut,
+            },
             rate_log10: match speed {
                 Speed::Rate(rate) => rate.log10(),
-                Speed::FlatOut => 1.0,
+                _ => 1.0,
+            },
+            decades: match speed {
+                Speed::Log(decades) => decades,
+                _ => DEFAULT_DECADES,
             },
             step_dt: 1.0,
+            step_factor: 2.0,
             pause_at: preset.t_end,
             finite_size: None,
             config,
@@ -595,7 +617,11 @@ impl Panels {
     fn step(&mut self, actions: &mut Vec<Action>) {
         if self.stopped.is_none() {
             self.running = false;
-            actions.push(Action::Send(Command::Step(self.step_dt)));
+            actions.push(Action::Send(if self.pacing == Pacing::Log {
+                Command::StepFactor(self.step_factor)
+            } else {
+                Command::Step(self.step_dt)
+            }));
         }
     }
 
@@ -619,19 +645,33 @@ impl Panels {
             {
                 self.toggle_running(actions);
             }
+            let step_hint = if self.pacing == Pacing::Log {
+                "s: multiply t by this factor, then pause"
+            } else {
+                "s: advance by Δt, then pause"
+            };
             if ui
                 .add_enabled(self.stopped.is_none(), egui::Button::new("Step"))
-                .on_hover_text("s: advance by Δt, then pause")
+                .on_hover_text(step_hint)
                 .clicked()
             {
                 self.step(actions);
             }
-            ui.add(
-                egui::DragValue::new(&mut self.step_dt)
-                    .range(1e-4..=1e6)
-                    .speed(0.05)
-                    .prefix("Δt "),
-            );
+            if self.pacing == Pacing::Log {
+                ui.add(
+                    egui::DragValue::new(&mut self.step_factor)
+                        .range(1.01..=100.0)
+                        .speed(0.02)
+                        .prefix("t × "),
+                );
+            } else {
+                ui.add(
+                    egui::DragValue::new(&mut self.step_dt)
+                        .range(1e-4..=1e6)
+                        .speed(0.05)
+                        .prefix("Δt "),
+                );
+            }
             if ui
                 .button("Reset")
                 .on_hover_text("r: start this system again at t = 0")
@@ -640,19 +680,30 @@ impl Panels {
                 self.reset(actions, self.config.clone());
             }
             ui.separator();
-            if ui
-                .checkbox(&mut self.flat_out, "as fast as possible")
-                .changed()
-            {
+            let before = self.pacing;
+            ui.selectable_value(&mut self.pacing, Pacing::Log, "log t")
+                .on_hover_text("decades of t per second: each decade takes the same wall time");
+            ui.selectable_value(&mut self.pacing, Pacing::Linear, "linear")
+                .on_hover_text("simulated time per second, at an even pace");
+            ui.selectable_value(&mut self.pacing, Pacing::FlatOut, "max")
+                .on_hover_text("as fast as possible");
+            let slider = match self.pacing {
+                Pacing::Log => Some(
+                    egui::Slider::new(&mut self.decades, 0.05..=3.0)
+                        .text("decades / s")
+                        .logarithmic(true)
+                        .fixed_decimals(2),
+                ),
+                Pacing::Linear => Some(
+                    egui::Slider::new(&mut self.rate_log10, -3.0..=4.0)
+                        .text("log10 (sim time / s)")
+                        .fixed_decimals(1),
+                ),
+                Pacing::FlatOut => None,
+            };
+            let moved = slider.is_some_and(|slider| ui.add(slider).changed());
+            if moved || self.pacing != before {
                 actions.push(Action::Send(Command::SetSpeed(self.speed())));
-            }
-            if !self.flat_out {
-                let slider = egui::Slider::new(&mut self.rate_log10, -3.0..=4.0)
-                    .text("log10 (sim time / s)")
-                    .fixed_decimals(1);
-                if ui.add(slider).changed() {
-                    actions.push(Action::Send(Command::SetSpeed(self.speed())));
-                }
             }
             ui.separator();
             let mut pause = self.pause_at.is_some();
@@ -745,10 +796,10 @@ impl Panels {
     }
 
     fn speed(&self) -> Speed {
-        if self.flat_out {
-            Speed::FlatOut
-        } else {
-            Speed::Rate(10f64.powf(self.rate_log10))
+        match self.pacing {
+            Pacing::Log => Speed::Log(self.decades),
+            Pacing::Linear => Speed::Rate(10f64.powf(self.rate_log10)),
+            Pacing::FlatOut => Speed::FlatOut,
         }
     }
 
@@ -991,6 +1042,8 @@ impl Panels {
                 let (running, speed) = (self.running, self.speed());
                 *self = Self {
                     export_dir: std::mem::take(&mut self.export_dir),
+                    decades: self.decades,
+                    rate_log10: self.rate_log10,
                     ..Self::new(&preset, config.clone(), running, speed)
                 };
                 actions.push(Action::Send(Command::PauseAt(self.pause_at)));
@@ -1012,8 +1065,14 @@ impl Panels {
             _ => (-2.0, 0.0),
         };
         let height = ((ui.available_height() - 120.0) / 4.0).max(80.0);
+        let now = self
+            .frame
+            .as_ref()
+            .map(|f| f.measurements.time)
+            .filter(|&t| t > 0.0)
+            .map(f64::log10);
         let limit = self.finite_size.as_ref().map(|f| f.time.log10());
-        let marks = |plot: &mut PlotUi| time_marks(plot, limit);
+        let marks = |plot: &mut PlotUi| time_marks(plot, now, limit);
 
         ui.label(RichText::new("E(t) / E0").color(ENERGY_COLOR));
         log_plot("energy", "E/E0", height, Corner::LeftBottom).show(ui, |plot| {
@@ -1272,14 +1331,22 @@ impl Panels {
     }
 }
 
-/// The times past the finite-size limit as a band (in log10 t).
-fn time_marks(plot: &mut PlotUi, limit: Option<f64>) {
+/// The present time as a vertical line, and the times past the finite-size limit as a band
+/// (both in log10 t).
+fn time_marks(plot: &mut PlotUi, now: Option<f64>, limit: Option<f64>) {
     if let Some(from) = limit {
         plot.span(
             Span::new("finite size", from..=f64::INFINITY)
                 .fill(LIMIT_COLOR.gamma_multiply(0.18))
                 .border_color(LIMIT_COLOR)
                 .border_width(1.5),
+        );
+    }
+    if let Some(x) = now {
+        plot.vline(
+            VLine::new("", x)
+                .color(Color32::from_gray(200))
+                .style(LineStyle::dotted_dense()),
         );
     }
 }
@@ -1704,7 +1771,7 @@ mod tests {
     #[test]
     fn finite_size_is_said_in_the_status_line_and_a_banner() {
         let ctx = egui::Context::default();
-        let mut p = started("aggregation-2d", Speed::FlatOut);
+        let mut p = started("aggregation-2d", Speed::Log(DEFAULT_DECADES));
         let reached = FiniteSize {
             time: 1467.8,
             why: "fewer than 100 spheres are left (99)".into(),
@@ -1724,6 +1791,17 @@ mod tests {
         assert!(has("Finite size reached at t = 1.4678e3"), "{shown:?}");
         assert!(has("bigger box"), "what to change: {shown:?}");
         assert!(has("finite size"), "the plots' band: {shown:?}");
+    }
+
+    #[test]
+    fn in_log_time_a_step_multiplies_the_time() {
+        let ctx = egui::Context::default();
+        let mut p = started("haff", Speed::Log(DEFAULT_DECADES));
+        pass(&ctx, &mut p, vec![]);
+        assert_eq!(
+            pass(&ctx, &mut p, vec![key(Key::S)]),
+            vec![Action::Send(Command::StepFactor(2.0))]
+        );
     }
 
     /// A 1D system of two rods, at time `t`.

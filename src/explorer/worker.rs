@@ -29,6 +29,39 @@ pub enum Speed {
     FlatOut,
     /// This much simulated time per wall-clock second (the engine may fall behind).
     Rate(f64),
+    /// This many decades of simulated time per wall-clock second, from `t_first` of
+    /// [`WorkerOptions`] on (the time before it passes at once): the dynamics is a power law
+    /// in t, so each decade shows as much change as the one before.
+    Log(f64),
+}
+
+/// How far paced time may run ahead of the engine, in wall seconds of pacing: a slow stretch
+/// leaves the clock that far behind instead of turning into a burst afterwards.
+pub const MAX_LAG: f64 = 0.25;
+
+impl Speed {
+    /// The simulated time due `elapsed` wall seconds after simulated time `from`; log time
+    /// counts from `t_first` at the earliest. Infinite flat out.
+    pub fn due(self, from: f64, elapsed: f64, t_first: f64) -> f64 {
+        match self {
+            Speed::FlatOut => f64::INFINITY,
+            Speed::Rate(rate) => from + rate * elapsed,
+            Speed::Log(decades) => from.max(t_first) * 10f64.powf(decades * elapsed),
+        }
+    }
+
+    /// Where paced time should stand `elapsed` wall seconds after it stood at `from`, with the
+    /// engine at `t`: at most [`MAX_LAG`] of pacing ahead of the engine. `true` if it was held
+    /// back, and the clock should count from there.
+    pub fn target(self, from: f64, elapsed: f64, t: f64, t_first: f64) -> (f64, bool) {
+        let due = self.due(from, elapsed, t_first);
+        let lead = self.due(t, MAX_LAG, t_first);
+        if due > lead {
+            (lead, true)
+        } else {
+            (due, false)
+        }
+    }
 }
 
 /// What the window asks of the simulation.
@@ -38,6 +71,9 @@ pub enum Command {
     Pause,
     /// Advance by this much simulated time (flat out), then pause.
     Step(f64),
+    /// Advance to this factor times the present time (from `t_first` at the earliest), then
+    /// pause: the step of log time.
+    StepFactor(f64),
     SetSpeed(Speed),
     /// Pause when simulated time reaches this (a preset's t-end), or never.
     PauseAt(Option<f64>),
@@ -365,7 +401,7 @@ impl SpacetimeClock {
 /// Simulated time per batch, adapted so that a batch takes about the wall time wanted.
 struct Pace {
     dt: f64,
-    /// For [`Speed::Rate`]: simulated time `sim` was due at wall time `wall`.
+    /// For a paced [`Speed`]: simulated time `sim` was due at wall time `wall`.
     anchor: Option<(Instant, f64)>,
 }
 
@@ -491,15 +527,13 @@ impl Looper {
                 }
             }
             Command::Step(dt) => {
-                if let (Some(session), RunState::Paused(_) | RunState::Running) =
-                    (&self.session, &self.state)
-                    && dt > 0.0
-                    && dt.is_finite()
-                {
-                    let from = self.step_until.unwrap_or(session.sim.time());
-                    self.step_until = Some(from + dt);
-                    self.state = RunState::Paused(Pause::Asked);
-                    self.resume_clocks();
+                if dt > 0.0 && dt.is_finite() {
+                    self.step_to(|from, _| from + dt);
+                }
+            }
+            Command::StepFactor(factor) => {
+                if factor > 1.0 && factor.is_finite() {
+                    self.step_to(|from, t_first| from.max(t_first) * factor);
                 }
             }
             Command::PauseAt(t) => self.pause_at = t,
@@ -529,6 +563,18 @@ impl Looper {
                 self.run += 1;
                 self.reset(*config, running);
             }
+        }
+    }
+
+    /// Steps to `to(from, t_first)`, `from` the end of the step under way or the present time.
+    fn step_to(&mut self, to: impl Fn(f64, f64) -> f64) {
+        if let (Some(session), RunState::Paused(_) | RunState::Running) =
+            (&self.session, &self.state)
+        {
+            let from = self.step_until.unwrap_or(session.sim.time());
+            self.step_until = Some(to(from, self.options.t_first));
+            self.state = RunState::Paused(Pause::Asked);
+            self.resume_clocks();
         }
     }
 
@@ -625,13 +671,12 @@ impl Looper {
         }
         if let Some(until) = self.step_until {
             limit(until);
-        } else if let Speed::Rate(rate) = self.options.speed {
+        } else if self.options.speed != Speed::FlatOut {
+            let (speed, t_first) = (self.options.speed, self.options.t_first);
             let (wall, sim) = *self.pace.anchor.get_or_insert((now, t));
-            let mut due = sim + rate * now.duration_since(wall).as_secs_f64();
-            // More than a quarter second behind: stay that far behind rather than race to
-            // catch up, so that a slow stretch does not turn into a burst afterwards.
-            if due - t > rate * 0.25 {
-                due = t + rate * 0.25;
+            let elapsed = now.duration_since(wall).as_secs_f64();
+            let (due, held_back) = speed.target(sim, elapsed, t, t_first);
+            if held_back {
                 self.pace.anchor = Some((now, due));
             }
             if due <= t {
