@@ -240,6 +240,9 @@ impl App {
         if let Some(frame) = frame {
             self.panels.on_frame(frame);
         }
+        for command in self.panels.take_commands() {
+            worker.send(command);
+        }
         let Some(gfx) = &mut self.gfx else {
             return Ok(());
         };

@@ -39,6 +39,7 @@ const GUIDE_COLOR: Color32 = Color32::from_gray(150);
 const ERROR_COLOR: Color32 = Color32::from_rgb(255, 90, 90);
 /// The finite-size band and banner: amber, apart from the curves' orange and blue.
 const LIMIT_COLOR: Color32 = Color32::from_rgb(230, 190, 60);
+const NOTE_COLOR: Color32 = Color32::from_rgb(150, 200, 255);
 
 /// How many decades of t the power-law guides span, back from the newest point.
 const GUIDE_DECADES: f64 = 1.5;
@@ -239,9 +240,15 @@ pub struct Panels {
     step_dt: f64,
     /// The factor a step multiplies the time by, in log pacing.
     step_factor: f64,
+    /// The next time to pause at, and the preset's pauses: its stops, then its end.
     pause_at: Option<f64>,
+    pauses: Vec<f64>,
+    /// What a student should watch in the preset's system; another system has a general text.
+    watch: (SimConfig, String),
     /// When the run met the finite-size rule.
     finite_size: Option<FiniteSize>,
+    /// Commands the panels decided on when a frame came, for the window to send at once.
+    pending: Vec<Command>,
     coloring: Coloring,
     camera: SceneCamera,
     history: History,
@@ -285,6 +292,10 @@ impl Panels {
         let presets = preset::builtin_names()
             .filter_map(|name| Preset::load(name).ok())
             .collect();
+        let watch = preset
+            .watch
+            .clone()
+            .unwrap_or_else(|| generic_watch(config.model, config.dim));
         let mut panels = Self {
             title: preset.name.clone(),
             description: preset.description.clone(),
@@ -309,8 +320,11 @@ impl Panels {
             },
             step_dt: 1.0,
             step_factor: 2.0,
-            pause_at: preset.t_end,
+            pause_at: preset.pauses().first().copied(),
+            pauses: preset.pauses(),
+            watch: (config.clone(), watch),
             finite_size: None,
+            pending: Vec::new(),
             config,
             coloring: Coloring {
                 by: color_by,
@@ -357,6 +371,11 @@ impl Panels {
     /// The commands that set the worker up as the panels are at the start.
     pub fn initial_commands(&self) -> Vec<Command> {
         vec![Command::PauseAt(self.pause_at)]
+    }
+
+    /// The commands decided on when frames came, to be sent before anything the user does.
+    pub fn take_commands(&mut self) -> Vec<Command> {
+        std::mem::take(&mut self.pending)
     }
 
     pub fn frame(&self) -> Option<&Frame> {
@@ -424,8 +443,16 @@ impl Panels {
         if frame.run != self.run || self.awaiting_start {
             return;
         }
-        if frame.state.is_paused() {
+        if let RunState::Paused(pause) = &frame.state {
             self.running = false;
+            // A preset's stop reached: the next pause is the one after it.
+            if let Pause::At(t) = *pause
+                && self.pause_at == Some(t)
+                && let Some(&next) = self.pauses.iter().find(|&&p| p > t)
+            {
+                self.pause_at = Some(next);
+                self.pending.push(Command::PauseAt(self.pause_at));
+            }
         }
         self.histogram = velocity_histogram(&frame.snapshot, 40);
         self.frame = Some(frame);
@@ -628,6 +655,12 @@ impl Panels {
     fn reset(&mut self, actions: &mut Vec<Action>, config: SimConfig) {
         self.awaiting_start = true;
         self.stopped = None;
+        // A run through the preset's pauses starts them again from the first.
+        let first = self.pauses.first().copied();
+        if self.pause_at != first && self.pause_at.is_some_and(|t| self.pauses.contains(&t)) {
+            self.pause_at = first;
+            actions.push(Action::Send(Command::PauseAt(self.pause_at)));
+        }
         actions.push(Action::Send(Command::Reset(Box::new(config))));
     }
 
@@ -758,9 +791,28 @@ impl Panels {
         });
     }
 
+    /// What to watch in the system shown.
+    fn watch_text(&self) -> String {
+        let (config, text) = &self.watch;
+        if *config == self.config {
+            text.clone()
+        } else {
+            generic_watch(self.config.model, self.config.dim)
+        }
+    }
+
     /// The state of the run in words, with the reason for a pause.
     pub fn state_text(&self) -> Option<String> {
-        Some(self.frame.as_ref()?.state.to_string())
+        let state = &self.frame.as_ref()?.state;
+        Some(match state {
+            RunState::Paused(Pause::At(t)) if self.pauses.last() == Some(t) => {
+                format!("paused at the end time t = {t:.6e}")
+            }
+            RunState::Paused(Pause::At(t)) if self.pauses.contains(t) => {
+                format!("paused at t = {t:.6e}, a stop of this preset")
+            }
+            state => state.to_string(),
+        })
     }
 
     /// The note over the scene: why the run waits, and what to do.
@@ -791,6 +843,20 @@ impl Panels {
                 ),
                 LIMIT_COLOR,
             )),
+            Pause::At(t) if self.pauses.last() == Some(t) => Some((
+                format!("Paused at t = {t}, the end of this preset"),
+                "Raise \"pause at\" to go on, or pick another preset.".to_string(),
+                NOTE_COLOR,
+            )),
+            Pause::At(t) if self.pauses.contains(t) => Some((
+                format!("Paused at t = {t}, one of this preset's times"),
+                format!(
+                    "See What to watch. Run goes on to t = {}.",
+                    self.pause_at
+                        .map_or("the end".to_string(), |next| next.to_string())
+                ),
+                NOTE_COLOR,
+            )),
             Pause::At(_) | Pause::Asked => None,
         }
     }
@@ -804,6 +870,10 @@ impl Panels {
     }
 
     fn settings(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+        egui::CollapsingHeader::new(RichText::new("What to watch").heading())
+            .default_open(true)
+            .show(ui, |ui| ui.label(self.watch_text()));
+        ui.separator();
         ui.heading("System");
         self.preset_picker(ui, actions);
         // Validation reads /proc/meminfo (the engine's memory check): redo it only on edits.
@@ -1007,7 +1077,7 @@ impl Panels {
 
         ui.separator();
         egui::CollapsingHeader::new("Help")
-            .default_open(true)
+            .default_open(false)
             .show(ui, |ui| {
                 ui.monospace("space  run / pause\ns      step by Δt\nr      reset to t = 0");
                 ui.label(
@@ -1396,6 +1466,26 @@ fn banner(
     painter.galley(below, body, Color32::from_gray(235));
 }
 
+/// What to watch in a system whose preset says nothing.
+fn generic_watch(model: Model, dim: usize) -> String {
+    let s = cpy_exponent(dim);
+    match model {
+        Model::Bam => format!(
+            "Ballistic aggregation in {dim}D: spheres that touch merge, so their number falls, \
+             the mean mass m grows and every merger loses energy. E/E0 and m turn into power \
+             laws; θ_i and ζ_i level off near the dashed guide, the CPY exponent 2d/(d+2) = \
+             {s:.3}. The run pauses at its finite-size limit: fewer than 100 spheres left, \
+             or one half the box across."
+        ),
+        Model::Ggm => format!(
+            "A granular gas in {dim}D: every collision loses energy. It first cools evenly by \
+             Haff's law (θ_i near 2), then, in a box large enough, dense clusters form and the \
+             cooling slows: θ_i falls towards the dashed guide, the CPY exponent 2d/(d+2) = \
+             {s:.3}, while the mean cluster mass m grows."
+        ),
+    }
+}
+
 /// Text on a dark backing, legible over the space-time diagram.
 fn axis_label(painter: &egui::Painter, at: Pos2, align: egui::Align2, text: String) {
     let galley =
@@ -1759,19 +1849,82 @@ mod tests {
         out
     }
 
-    /// Panels for a built-in preset, its run started.
-    fn started(name: &str, speed: Speed) -> Panels {
-        let preset = Preset::load(name).unwrap();
+    /// Panels for `preset`, its run started.
+    fn started(preset: Preset, speed: Speed) -> Panels {
         let config = preset.config().unwrap();
         let mut p = Panels::new(&preset, config.clone(), true, speed);
         p.on_report(Report::Started { run: 0, config });
         p
     }
 
+    /// A preset of a teacher's own: a small 2D BAM with a stop on the way.
+    fn own_preset() -> Preset {
+        let text = "description = \"mine\"\nmodel = \"bam\"\ndim = 2\nphi = 0.08\nn = 2000\n\
+                    t-end = 1000\nstops = [100]\nwatch = \"The big ones grow. Watch them.\"\n";
+        Preset::parse(text, "mine.toml").unwrap()
+    }
+
+    #[test]
+    fn a_presets_watch_text_is_shown_and_another_system_gets_its_models() {
+        let ctx = egui::Context::default();
+        let mut p = started(own_preset(), Speed::FlatOut);
+        texts(&ctx, &mut p);
+        let shown = texts(&ctx, &mut p);
+        assert!(
+            shown.iter().any(|t| t == "The big ones grow. Watch them."),
+            "{shown:?}"
+        );
+        let mut config = p.config.clone();
+        config.dim = 3;
+        p.on_report(Report::Started { run: 1, config });
+        let shown = texts(&ctx, &mut p);
+        assert!(
+            shown
+                .iter()
+                .any(|t| t.starts_with("Ballistic aggregation in 3D")),
+            "{shown:?}"
+        );
+    }
+
+    #[test]
+    fn a_preset_pauses_at_its_stops_then_at_its_end() {
+        let ctx = egui::Context::default();
+        let mut p = started(own_preset(), Speed::Log(DEFAULT_DECADES));
+        assert_eq!(p.initial_commands(), vec![Command::PauseAt(Some(100.0))]);
+        p.on_frame(frame(0, 100.0, RunState::Paused(Pause::At(100.0))));
+        assert_eq!(p.take_commands(), vec![Command::PauseAt(Some(1000.0))]);
+        assert!(p.take_commands().is_empty(), "once");
+        let shown = texts(&ctx, &mut p);
+        assert!(
+            shown
+                .iter()
+                .any(|t| t == "See What to watch. Run goes on to t = 1000."),
+            "{shown:?}"
+        );
+        assert_eq!(
+            p.state_text().unwrap(),
+            "paused at t = 1.000000e2, a stop of this preset"
+        );
+        p.on_frame(frame(0, 1000.0, RunState::Paused(Pause::At(1000.0))));
+        assert_eq!(
+            p.state_text().unwrap(),
+            "paused at the end time t = 1.000000e3"
+        );
+        // A reset starts from the first stop again.
+        let config = p.config.clone();
+        assert_eq!(
+            pass(&ctx, &mut p, vec![key(Key::R)]),
+            vec![
+                Action::Send(Command::PauseAt(Some(100.0))),
+                Action::Send(Command::Reset(Box::new(config)))
+            ]
+        );
+    }
+
     #[test]
     fn finite_size_is_said_in_the_status_line_and_a_banner() {
         let ctx = egui::Context::default();
-        let mut p = started("aggregation-2d", Speed::Log(DEFAULT_DECADES));
+        let mut p = started(own_preset(), Speed::Log(DEFAULT_DECADES));
         let reached = FiniteSize {
             time: 1467.8,
             why: "fewer than 100 spheres are left (99)".into(),
@@ -1796,7 +1949,7 @@ mod tests {
     #[test]
     fn in_log_time_a_step_multiplies_the_time() {
         let ctx = egui::Context::default();
-        let mut p = started("haff", Speed::Log(DEFAULT_DECADES));
+        let mut p = started(Preset::load("haff").unwrap(), Speed::Log(DEFAULT_DECADES));
         pass(&ctx, &mut p, vec![]);
         assert_eq!(
             pass(&ctx, &mut p, vec![key(Key::S)]),
