@@ -13,6 +13,7 @@ use clump::explorer::worker::{
     Command as SimCommand, Frame, MAX_LAG, Pause, Report, RunState, SPACETIME_DT0, SPACETIME_ROWS,
     Speed, Worker, WorkerOptions,
 };
+use clump::io::preset::{self, Preset};
 use clump::render::Palette;
 use clump::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
 use common::{command, scratch_dir};
@@ -168,7 +169,7 @@ fn shutdown_is_prompt_while_the_simulation_runs_flat_out() {
     );
 }
 
-// ---- finite size and pacing ----
+// ---- finite size, pacing and the presets' ends ----
 
 fn aggregation(dim: usize, phi: f64, n: usize) -> SimConfig {
     SimConfig::new(
@@ -266,6 +267,76 @@ fn the_engines_own_limit_stops_the_run_as_finite_size() {
         reports[0].why
     );
     assert!(worker.shutdown());
+}
+
+/// Runs a built-in preset's system flat out to its end and returns the last frame and whether
+/// the finite-size rule was met on the way.
+fn run_preset_to_its_end(name: &str, timeout: Duration) -> (Frame, bool) {
+    let preset = Preset::load(name).unwrap();
+    let t_end = preset.t_end.expect("every built-in preset has an end");
+    let options = WorkerOptions {
+        start_running: false,
+        ..WorkerOptions::default()
+    };
+    let mut worker = Worker::spawn(preset.config().unwrap(), options).unwrap();
+    worker.send(SimCommand::PauseAt(Some(t_end)));
+    worker.send(SimCommand::Run);
+    let frame = wait_frame(&mut worker, timeout, |f| {
+        f.state != RunState::Running && f.state != RunState::Paused(Pause::Asked)
+    });
+    // A pause waits for every sample's cluster search, so its reports are all in.
+    let reached = !finite_size_reports(&worker).is_empty();
+    assert!(worker.shutdown());
+    eprintln!(
+        "{name}: t = {:.6e}, N = {}, {}",
+        frame.measurements.time, frame.measurements.n_particles, frame.state
+    );
+    (frame, reached)
+}
+
+fn assert_ends_before_finite_size(names: &[&str], timeout: Duration) {
+    for name in names {
+        let t_end = Preset::load(name).unwrap().t_end.unwrap();
+        let (frame, reached) = run_preset_to_its_end(name, timeout);
+        assert_eq!(
+            frame.state,
+            RunState::Paused(Pause::At(t_end)),
+            "{name} ends at its t-end"
+        );
+        assert!(!reached, "{name} met the finite-size rule before its end");
+    }
+}
+
+/// The presets whose systems run to their end in seconds; the others take minutes (below).
+const QUICK_PRESETS: &[&str] = &[
+    "clustering",
+    "fig1",
+    "fig6",
+    "haff",
+    "maxwell",
+    "aggregation-1d",
+    "aggregation-2d",
+    "aggregation-3d",
+];
+const SLOW_PRESETS: &[&str] = &["fig10", "ggm-1d", "ggm-2d"];
+
+#[test]
+fn every_quick_builtin_preset_ends_before_finite_size() {
+    let all: Vec<&str> = preset::builtin_names().collect();
+    for name in &all {
+        assert!(
+            QUICK_PRESETS.contains(name) || SLOW_PRESETS.contains(name),
+            "{name} is in neither list"
+        );
+    }
+    assert_ends_before_finite_size(QUICK_PRESETS, Duration::from_secs(120));
+}
+
+/// Minutes each on two cores: `cargo test --release --test explorer -- --ignored`.
+#[test]
+#[ignore]
+fn every_slow_builtin_preset_ends_before_finite_size() {
+    assert_ends_before_finite_size(SLOW_PRESETS, Duration::from_secs(3600));
 }
 
 #[test]
@@ -946,6 +1017,11 @@ fn the_final_state_says_why_the_run_paused() {
         line.contains("paused: finite size reached at t = ")
             && line.contains("fewer than 100 spheres"),
         "{line}"
+    );
+    let (_, stdout) = run_smoke("end-time", &["--preset", "fig6", "--flat-out"], "30");
+    assert!(
+        final_line(&stdout).ends_with("paused at the end time t = 1.000000e2"),
+        "{stdout}"
     );
 }
 

@@ -1865,6 +1865,20 @@ mod tests {
     }
 
     #[test]
+    fn the_what_to_watch_text_of_every_builtin_preset_is_shown() {
+        for name in preset::builtin_names() {
+            let preset = Preset::load(name).unwrap();
+            let watch = preset.watch.clone().unwrap();
+            let ctx = egui::Context::default();
+            let mut p = started(preset, Speed::Log(DEFAULT_DECADES));
+            // Twice: a collapsing header lays itself out on the first pass.
+            texts(&ctx, &mut p);
+            let shown = texts(&ctx, &mut p);
+            assert!(shown.contains(&watch), "{name}: {watch}");
+        }
+    }
+
+    #[test]
     fn a_presets_watch_text_is_shown_and_another_system_gets_its_models() {
         let ctx = egui::Context::default();
         let mut p = started(own_preset(), Speed::FlatOut);

@@ -346,6 +346,24 @@ mod tests {
     }
 
     #[test]
+    fn every_builtin_preset_says_what_to_watch_and_ends() {
+        for (name, _) in BUILTIN {
+            let preset = Preset::load(name).unwrap();
+            let watch = preset.watch.as_deref().unwrap_or_default();
+            let parts: Vec<&str> = watch.split(". ").collect();
+            let sentences = 1 + parts
+                .windows(2)
+                .filter(|w| !w[0].ends_with("Fig") && !w[0].ends_with("Figs"))
+                .count();
+            assert!(
+                (2..=4).contains(&sentences),
+                "{name}: {sentences} sentences: {watch}"
+            );
+            assert!(preset.t_end.is_some(), "{name} has no t-end");
+        }
+    }
+
+    #[test]
     fn stops_and_watch_are_read_and_checked() {
         let base = "description = \"x\"\nmodel = \"bam\"\ndim = 2\nphi = 0.1\nn = 100\n";
         let p = Preset::parse(
