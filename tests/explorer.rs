@@ -8,10 +8,12 @@ use std::process::{Command, Output};
 use std::time::{Duration, Instant};
 
 use clump::explorer::channel::triple_buffer;
+use clump::explorer::limits::{self, MIN_CLUSTERS};
 use clump::explorer::worker::{
-    Command as SimCommand, Frame, Report, RunState, SPACETIME_DT0, SPACETIME_ROWS, Worker,
-    WorkerOptions,
+    Command as SimCommand, Frame, MAX_LAG, Pause, Report, RunState, SPACETIME_DT0, SPACETIME_ROWS,
+    Speed, Worker, WorkerOptions,
 };
+use clump::io::preset::{self, Preset};
 use clump::render::Palette;
 use clump::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
 use common::{command, scratch_dir};
@@ -50,7 +52,7 @@ fn wait_frame(worker: &mut Worker, timeout: Duration, done: impl Fn(&Frame) -> b
 /// Runs the worker until the simulation pauses itself at time `t`.
 fn run_until_paused_at(worker: &mut Worker, t: f64, timeout: Duration) {
     worker.send(SimCommand::PauseAt(Some(t)));
-    wait_frame(worker, timeout, |f| f.state == RunState::Paused);
+    wait_frame(worker, timeout, |f| f.state.is_paused());
 }
 
 #[test]
@@ -80,7 +82,7 @@ fn the_simulation_runs_on_while_nobody_takes_frames_and_the_newest_one_wins() {
     std::thread::sleep(Duration::from_secs(3));
     assert!(worker.send(SimCommand::Pause));
     let paused = wait_frame(&mut worker, Duration::from_secs(20), |f| {
-        f.state == RunState::Paused
+        f.state.is_paused()
     });
     assert!(
         paused.counters.collisions > first.counters.collisions + 1000,
@@ -115,7 +117,7 @@ fn commands_arrive_in_order() {
     }
     // Only in this order does the run end as run 2 of system b, paused at exactly t = 0.3.
     let frame = wait_frame(&mut worker, Duration::from_secs(20), |f| {
-        f.run == 2 && f.state == RunState::Paused && f.snapshot.time == 0.3
+        f.run == 2 && f.state.is_paused() && f.snapshot.time == 0.3
     });
     assert_eq!(frame.snapshot.len(), 800);
     let mut starts = Vec::new();
@@ -167,6 +169,239 @@ fn shutdown_is_prompt_while_the_simulation_runs_flat_out() {
     );
 }
 
+// ---- finite size, pacing and the presets' ends ----
+
+fn aggregation(dim: usize, phi: f64, n: usize) -> SimConfig {
+    SimConfig::new(
+        Model::Bam,
+        dim,
+        phi,
+        SystemSize::Particles(n),
+        1.0,
+        CollapseGuard::default(),
+        1,
+        VelocityDistribution::Gaussian,
+    )
+    .unwrap()
+}
+
+/// The finite-size reports among the reports waiting.
+fn finite_size_reports(worker: &Worker) -> Vec<limits::FiniteSize> {
+    worker
+        .reports()
+        .filter_map(|r| match r {
+            Report::FiniteSize { reached, .. } => Some(reached),
+            _ => None,
+        })
+        .collect()
+}
+
+#[test]
+fn an_aggregation_pauses_at_finite_size_with_the_reason_and_goes_on_when_asked() {
+    // 2D φ = 0.1: even one sphere of all the mass is below half the box, so only the cluster
+    // rule ends this run before a single sphere is left.
+    let mut worker = Worker::spawn(aggregation(2, 0.1, 1000), WorkerOptions::default()).unwrap();
+    let paused = wait_frame(&mut worker, Duration::from_secs(30), |f| {
+        f.state != RunState::Running
+    });
+    let RunState::Paused(Pause::FiniteSize(reached)) = &paused.state else {
+        panic!("paused for finite size, not {}", paused.state);
+    };
+    assert!(
+        paused.measurements.n_particles < MIN_CLUSTERS as usize,
+        "{} spheres left",
+        paused.measurements.n_particles
+    );
+    assert_eq!(
+        paused.snapshot.time, reached.time,
+        "paused at the sample that met the rule"
+    );
+    assert!(
+        reached.why.contains("fewer than 100 spheres"),
+        "{}",
+        reached.why
+    );
+    assert!(
+        paused
+            .state
+            .to_string()
+            .starts_with("paused: finite size reached at t = "),
+        "{}",
+        paused.state
+    );
+    assert_eq!(finite_size_reports(&worker), vec![reached.clone()]);
+    // Asked to, it runs on past the limit without pausing for it again, to the last merger.
+    worker.send(SimCommand::Run);
+    let end = wait_frame(&mut worker, Duration::from_secs(30), |f| {
+        matches!(f.state, RunState::Stopped(_))
+    });
+    assert_eq!(end.measurements.n_particles, 1);
+    assert!(
+        end.state
+            .to_string()
+            .contains("one sphere holds all the mass"),
+        "{}",
+        end.state
+    );
+    assert!(finite_size_reports(&worker).is_empty(), "reported once");
+    assert!(worker.shutdown());
+}
+
+#[test]
+fn the_engines_own_limit_stops_the_run_as_finite_size() {
+    // 1D φ = 0.9 with 50 rods: too few for the cluster rule; a rod reaches half the box first.
+    let mut worker = Worker::spawn(aggregation(1, 0.9, 50), WorkerOptions::default()).unwrap();
+    let stopped = wait_frame(&mut worker, Duration::from_secs(30), |f| {
+        f.state != RunState::Running
+    });
+    let RunState::Stopped(reason) = &stopped.state else {
+        panic!("stopped, not {}", stopped.state);
+    };
+    assert!(reason.contains("finite size reached"), "{reason}");
+    assert!(reason.contains(limits::ADVICE), "what to change: {reason}");
+    let reports = finite_size_reports(&worker);
+    assert_eq!(reports.len(), 1);
+    assert!(
+        reports[0].why.contains("half the box"),
+        "{}",
+        reports[0].why
+    );
+    assert!(worker.shutdown());
+}
+
+/// Runs a built-in preset's system flat out to its end and returns the last frame and whether
+/// the finite-size rule was met on the way.
+fn run_preset_to_its_end(name: &str, timeout: Duration) -> (Frame, bool) {
+    let preset = Preset::load(name).unwrap();
+    let t_end = preset.t_end.expect("every built-in preset has an end");
+    let options = WorkerOptions {
+        start_running: false,
+        ..WorkerOptions::default()
+    };
+    let mut worker = Worker::spawn(preset.config().unwrap(), options).unwrap();
+    worker.send(SimCommand::PauseAt(Some(t_end)));
+    worker.send(SimCommand::Run);
+    let frame = wait_frame(&mut worker, timeout, |f| {
+        f.state != RunState::Running && f.state != RunState::Paused(Pause::Asked)
+    });
+    // A pause waits for every sample's cluster search, so its reports are all in.
+    let reached = !finite_size_reports(&worker).is_empty();
+    assert!(worker.shutdown());
+    eprintln!(
+        "{name}: t = {:.6e}, N = {}, {}",
+        frame.measurements.time, frame.measurements.n_particles, frame.state
+    );
+    (frame, reached)
+}
+
+fn assert_ends_before_finite_size(names: &[&str], timeout: Duration) {
+    for name in names {
+        let t_end = Preset::load(name).unwrap().t_end.unwrap();
+        let (frame, reached) = run_preset_to_its_end(name, timeout);
+        assert_eq!(
+            frame.state,
+            RunState::Paused(Pause::At(t_end)),
+            "{name} ends at its t-end"
+        );
+        assert!(!reached, "{name} met the finite-size rule before its end");
+    }
+}
+
+/// The presets whose systems run to their end in seconds; the others take minutes (below).
+const QUICK_PRESETS: &[&str] = &[
+    "clustering",
+    "fig1",
+    "fig6",
+    "haff",
+    "maxwell",
+    "aggregation-1d",
+    "aggregation-2d",
+    "aggregation-3d",
+];
+const SLOW_PRESETS: &[&str] = &["fig10", "ggm-1d", "ggm-2d"];
+
+#[test]
+fn every_quick_builtin_preset_ends_before_finite_size() {
+    let all: Vec<&str> = preset::builtin_names().collect();
+    for name in &all {
+        assert!(
+            QUICK_PRESETS.contains(name) || SLOW_PRESETS.contains(name),
+            "{name} is in neither list"
+        );
+    }
+    assert_ends_before_finite_size(QUICK_PRESETS, Duration::from_secs(120));
+}
+
+/// Minutes each on two cores: `cargo test --release --test explorer -- --ignored`.
+#[test]
+#[ignore]
+fn every_slow_builtin_preset_ends_before_finite_size() {
+    assert_ends_before_finite_size(SLOW_PRESETS, Duration::from_secs(3600));
+}
+
+#[test]
+fn log_time_pacing_advances_by_the_decades_asked_per_second() {
+    let (t_first, frame) = (0.01, 1.0 / 60.0);
+    let speed = Speed::Log(0.5);
+    // Frame by frame from t = 0: the time before t_first passes at once, then half a decade
+    // per second: 10 s of frames from 0.01 to 10³.
+    let mut t = 0.0;
+    let mut times = vec![];
+    for k in 1..=600 {
+        t = speed.due(t, frame, t_first);
+        if k % 120 == 0 {
+            times.push(t);
+        }
+    }
+    for (k, t) in times.iter().enumerate() {
+        let decades = (t / t_first).log10();
+        assert!(
+            (decades - (k + 1) as f64).abs() < 1e-9,
+            "after {} s: {decades} decades",
+            2 * (k + 1)
+        );
+    }
+    // The same time whether the clock counts frame by frame or from where it started.
+    assert!((speed.due(0.0, 10.0, t_first) / t - 1.0).abs() < 1e-12);
+    // Linear pacing adds time, and flat out is never held back.
+    assert_eq!(Speed::Rate(3.0).due(1.0, 2.0, t_first), 7.0);
+    assert_eq!(Speed::FlatOut.due(1.0, 0.0, t_first), f64::INFINITY);
+}
+
+#[test]
+fn paced_time_runs_at_most_a_quarter_second_ahead_of_the_engine() {
+    let speed = Speed::Log(1.0);
+    // The engine keeps up: the clock is not held back.
+    let (due, held) = speed.target(1.0, 0.1, 1.2, 0.01);
+    assert_eq!((due, held), (10f64.powf(0.1), false));
+    // The engine lags: paced time stands MAX_LAG of pacing ahead of it, and counts from there.
+    let (due, held) = speed.target(1.0, 5.0, 2.0, 0.01);
+    assert!(held);
+    assert!((due - 2.0 * 10f64.powf(MAX_LAG)).abs() < 1e-12);
+    let (due, held) = Speed::Rate(4.0).target(0.0, 10.0, 1.0, 0.01);
+    assert_eq!((due, held), (1.0 + 4.0 * MAX_LAG, true));
+}
+
+#[test]
+fn a_log_step_multiplies_the_time() {
+    let options = WorkerOptions {
+        start_running: false,
+        ..WorkerOptions::default()
+    };
+    let mut worker = Worker::spawn(gas(300, 7), options).unwrap();
+    // From t = 0 a factor counts from t_first.
+    worker.send(SimCommand::StepFactor(10.0));
+    let first = wait_frame(&mut worker, Duration::from_secs(20), |f| {
+        f.state.is_paused() && f.snapshot.time > 0.0
+    });
+    assert_eq!(first.snapshot.time, 0.01 * 10.0);
+    worker.send(SimCommand::StepFactor(2.5));
+    wait_frame(&mut worker, Duration::from_secs(20), |f| {
+        f.state.is_paused() && f.snapshot.time == 0.01 * 10.0 * 2.5
+    });
+    assert!(worker.shutdown());
+}
+
 // ---- exports ----
 
 fn system(model: Model, dim: usize, phi: f64, n: usize, seed: u64) -> SimConfig {
@@ -212,7 +447,17 @@ fn wait_exported(worker: &Worker) -> PathBuf {
 /// Exports `config` from a worker (paused at t = 1, or while running once past t = 0.5), then
 /// continues the folder with the real `clump run --resume`.
 fn export_and_resume(name: &str, config: SimConfig, paused: bool) {
-    let mut worker = Worker::spawn(config.clone(), WorkerOptions::default()).unwrap();
+    // Running, at an even pace: flat out, the aggregation would reach its finite size and pause
+    // before the export.
+    let options = WorkerOptions {
+        speed: if paused {
+            Speed::FlatOut
+        } else {
+            Speed::Rate(2.0)
+        },
+        ..WorkerOptions::default()
+    };
+    let mut worker = Worker::spawn(config.clone(), options).unwrap();
     if paused {
         run_until_paused_at(&mut worker, 1.0, Duration::from_secs(60));
     } else {
@@ -496,7 +741,7 @@ fn a_new_space_time_view_restarts_the_rows_drawn_its_way() {
     worker.send(SimCommand::PauseAt(Some(2.0)));
     worker.send(SimCommand::Run);
     wait_frame(&mut worker, Duration::from_secs(60), |f| {
-        f.state == RunState::Paused && f.snapshot.time >= 2.0
+        f.state.is_paused() && f.snapshot.time >= 2.0
     });
     rows.extend(worker.reports().filter_map(row));
     assert!(worker.shutdown());
@@ -742,6 +987,44 @@ fn the_window_shows_1d_and_3d_systems() {
     }
 }
 
+/// The `final:` line the explorer prints with --frames.
+fn final_line(stdout: &str) -> &str {
+    stdout
+        .lines()
+        .find(|l| l.starts_with("final:"))
+        .unwrap_or_else(|| panic!("no final line in {stdout}"))
+}
+
+#[test]
+fn the_final_state_says_why_the_run_paused() {
+    if !can_open_a_window("the explorer's pause-reason window test") {
+        return;
+    }
+    let bam = [
+        "--model",
+        "bam",
+        "--dim",
+        "2",
+        "--phi",
+        "0.2",
+        "--n",
+        "2000",
+        "--flat-out",
+    ];
+    let (_, stdout) = run_smoke("finite-size", &bam, "30");
+    let line = final_line(&stdout);
+    assert!(
+        line.contains("paused: finite size reached at t = ")
+            && line.contains("fewer than 100 spheres"),
+        "{line}"
+    );
+    let (_, stdout) = run_smoke("end-time", &["--preset", "fig6", "--flat-out"], "30");
+    assert!(
+        final_line(&stdout).ends_with("paused at the end time t = 1.000000e2"),
+        "{stdout}"
+    );
+}
+
 // ---- the command line ----
 
 #[test]
@@ -820,4 +1103,17 @@ fn model_flags_are_checked_like_clump_runs() {
         Some(2),
         "a preset and model flags conflict"
     );
+    for pace in [
+        &["--decades", "0"][..],
+        &["--decades", "inf"],
+        &["--speed", "1", "--flat-out"],
+        &["--decades", "1", "--speed", "1"],
+    ] {
+        let out = command()
+            .args(["explore", "--preset", "haff"])
+            .args(pace)
+            .output()
+            .unwrap();
+        assert_eq!(out.status.code(), Some(2), "{pace:?}");
+    }
 }

@@ -11,16 +11,18 @@ use std::path::PathBuf;
 use egui::{Color32, Key, Pos2, Rect, RichText, Sense, Stroke, TextureId, Vec2};
 use egui_plot::{
     AxisHints, Bar, BarChart, Corner, GridInput, GridMark, HLine, Legend, Line, LineStyle, Plot,
-    PlotPoints,
+    PlotPoints, PlotUi, Span, VLine,
 };
 
+use super::DEFAULT_DECADES;
+use super::limits::{self, FiniteSize};
 use super::scene::{Picked, SceneCamera};
 use super::series::{
     self, History, VelocityHistogram, cpy_exponent, guide_line, local_slopes, log_log,
     maxwell_boltzmann, velocity_histogram,
 };
 use super::worker::{
-    Command, Frame, Report, RunState, SPACETIME_ROWS, SPACETIME_WIDTH, SpacetimeView, Speed,
+    Command, Frame, Pause, Report, RunState, SPACETIME_ROWS, SPACETIME_WIDTH, SpacetimeView, Speed,
     WorkerOptions,
 };
 use crate::cli::ModelArgs;
@@ -35,11 +37,22 @@ pub const ENERGY_COLOR: Color32 = Color32::from_rgb(255, 128, 0);
 pub const MASS_COLOR: Color32 = Color32::from_rgb(0, 170, 255);
 const GUIDE_COLOR: Color32 = Color32::from_gray(150);
 const ERROR_COLOR: Color32 = Color32::from_rgb(255, 90, 90);
+/// The finite-size band and banner: amber, apart from the curves' orange and blue.
+const LIMIT_COLOR: Color32 = Color32::from_rgb(230, 190, 60);
+const NOTE_COLOR: Color32 = Color32::from_rgb(150, 200, 255);
 
 /// How many decades of t the power-law guides span, back from the newest point.
 const GUIDE_DECADES: f64 = 1.5;
 /// Height of the live strip of rods above a 1D space-time diagram, in points.
 const STRIP_HEIGHT: f32 = 48.0;
+
+/// How the run controls pace simulated time.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+enum Pacing {
+    Log,
+    Linear,
+    FlatOut,
+}
 
 /// What the window must do on the panels' behalf.
 #[derive(Clone, Debug, PartialEq)]
@@ -219,11 +232,23 @@ pub struct Panels {
     config: SimConfig,
     presets: Vec<Preset>,
     running: bool,
-    flat_out: bool,
-    /// log10 of the simulated time per wall second.
+    pacing: Pacing,
+    /// log10 of the simulated time per wall second, in linear pacing.
     rate_log10: f64,
+    /// Decades of simulated time per wall second, in log pacing.
+    decades: f64,
     step_dt: f64,
+    /// The factor a step multiplies the time by, in log pacing.
+    step_factor: f64,
+    /// The next time to pause at, and the preset's pauses: its stops, then its end.
     pause_at: Option<f64>,
+    pauses: Vec<f64>,
+    /// What a student should watch in the preset's system; another system has a general text.
+    watch: (SimConfig, String),
+    /// When the run met the finite-size rule.
+    finite_size: Option<FiniteSize>,
+    /// Commands the panels decided on when a frame came, for the window to send at once.
+    pending: Vec<Command>,
     coloring: Coloring,
     camera: SceneCamera,
     history: History,
@@ -267,6 +292,10 @@ impl Panels {
         let presets = preset::builtin_names()
             .filter_map(|name| Preset::load(name).ok())
             .collect();
+        let watch = preset
+            .watch
+            .clone()
+            .unwrap_or_else(|| generic_watch(config.model, config.dim));
         let mut panels = Self {
             title: preset.name.clone(),
             description: preset.description.clone(),
@@ -274,16 +303,29 @@ impl Panels {
             validated: None,
             elastic_below: config.guard.elastic_below,
             camera: SceneCamera::whole_box(config.dim, config.box_len),
-            config,
             presets,
             running: start_running,
-            flat_out: speed == Speed::FlatOut,
+            pacing: match speed {
+                Speed::Log(_) => Pacing::Log,
+                Speed::Rate(_) => Pacing::Linear,
+                Speed::FlatOut => Pacing::FlatOut,
+            },
             rate_log10: match speed {
                 Speed::Rate(rate) => rate.log10(),
-                Speed::FlatOut => 1.0,
+                _ => 1.0,
+            },
+            decades: match speed {
+                Speed::Log(decades) => decades,
+                _ => DEFAULT_DECADES,
             },
             step_dt: 1.0,
-            pause_at: preset.t_end,
+            step_factor: 2.0,
+            pause_at: preset.pauses().first().copied(),
+            pauses: preset.pauses(),
+            watch: (config.clone(), watch),
+            finite_size: None,
+            pending: Vec::new(),
+            config,
             coloring: Coloring {
                 by: color_by,
                 log_scale: matches!(color_by, ColorBy::Mass | ColorBy::Diameter),
@@ -331,6 +373,11 @@ impl Panels {
         vec![Command::PauseAt(self.pause_at)]
     }
 
+    /// The commands decided on when frames came, to be sent before anything the user does.
+    pub fn take_commands(&mut self) -> Vec<Command> {
+        std::mem::take(&mut self.pending)
+    }
+
     pub fn frame(&self) -> Option<&Frame> {
         self.frame.as_ref()
     }
@@ -349,6 +396,7 @@ impl Panels {
                 self.config = config;
                 self.awaiting_start = false;
                 self.stopped = None;
+                self.finite_size = None;
                 self.history.clear();
                 self.picked = None;
                 self.frame = None;
@@ -368,6 +416,9 @@ impl Panels {
                 row,
             } if run == self.run && !self.awaiting_start && view == self.spacetime.view_number => {
                 self.add_spacetime_row(time, index as f64 * dt, dt, row)
+            }
+            Report::FiniteSize { run, reached } if run == self.run && !self.awaiting_start => {
+                self.finite_size = Some(reached)
             }
             Report::Exported { result, .. } => {
                 self.report_export(result.map_err(|e| format!("checkpoint not written: {e}")))
@@ -392,8 +443,16 @@ impl Panels {
         if frame.run != self.run || self.awaiting_start {
             return;
         }
-        if frame.state == RunState::Paused {
+        if let RunState::Paused(pause) = &frame.state {
             self.running = false;
+            // A preset's stop reached: the next pause is the one after it.
+            if let Pause::At(t) = *pause
+                && self.pause_at == Some(t)
+                && let Some(&next) = self.pauses.iter().find(|&&p| p > t)
+            {
+                self.pause_at = Some(next);
+                self.pending.push(Command::PauseAt(self.pause_at));
+            }
         }
         self.histogram = velocity_histogram(&frame.snapshot, 40);
         self.frame = Some(frame);
@@ -585,13 +644,23 @@ impl Panels {
     fn step(&mut self, actions: &mut Vec<Action>) {
         if self.stopped.is_none() {
             self.running = false;
-            actions.push(Action::Send(Command::Step(self.step_dt)));
+            actions.push(Action::Send(if self.pacing == Pacing::Log {
+                Command::StepFactor(self.step_factor)
+            } else {
+                Command::Step(self.step_dt)
+            }));
         }
     }
 
     fn reset(&mut self, actions: &mut Vec<Action>, config: SimConfig) {
         self.awaiting_start = true;
         self.stopped = None;
+        // A run through the preset's pauses starts them again from the first.
+        let first = self.pauses.first().copied();
+        if self.pause_at != first && self.pause_at.is_some_and(|t| self.pauses.contains(&t)) {
+            self.pause_at = first;
+            actions.push(Action::Send(Command::PauseAt(self.pause_at)));
+        }
         actions.push(Action::Send(Command::Reset(Box::new(config))));
     }
 
@@ -609,19 +678,33 @@ impl Panels {
             {
                 self.toggle_running(actions);
             }
+            let step_hint = if self.pacing == Pacing::Log {
+                "s: multiply t by this factor, then pause"
+            } else {
+                "s: advance by Δt, then pause"
+            };
             if ui
                 .add_enabled(self.stopped.is_none(), egui::Button::new("Step"))
-                .on_hover_text("s: advance by Δt, then pause")
+                .on_hover_text(step_hint)
                 .clicked()
             {
                 self.step(actions);
             }
-            ui.add(
-                egui::DragValue::new(&mut self.step_dt)
-                    .range(1e-4..=1e6)
-                    .speed(0.05)
-                    .prefix("Δt "),
-            );
+            if self.pacing == Pacing::Log {
+                ui.add(
+                    egui::DragValue::new(&mut self.step_factor)
+                        .range(1.01..=100.0)
+                        .speed(0.02)
+                        .prefix("t × "),
+                );
+            } else {
+                ui.add(
+                    egui::DragValue::new(&mut self.step_dt)
+                        .range(1e-4..=1e6)
+                        .speed(0.05)
+                        .prefix("Δt "),
+                );
+            }
             if ui
                 .button("Reset")
                 .on_hover_text("r: start this system again at t = 0")
@@ -630,19 +713,30 @@ impl Panels {
                 self.reset(actions, self.config.clone());
             }
             ui.separator();
-            if ui
-                .checkbox(&mut self.flat_out, "as fast as possible")
-                .changed()
-            {
+            let before = self.pacing;
+            ui.selectable_value(&mut self.pacing, Pacing::Log, "log t")
+                .on_hover_text("decades of t per second: each decade takes the same wall time");
+            ui.selectable_value(&mut self.pacing, Pacing::Linear, "linear")
+                .on_hover_text("simulated time per second, at an even pace");
+            ui.selectable_value(&mut self.pacing, Pacing::FlatOut, "max")
+                .on_hover_text("as fast as possible");
+            let slider = match self.pacing {
+                Pacing::Log => Some(
+                    egui::Slider::new(&mut self.decades, 0.05..=3.0)
+                        .text("decades / s")
+                        .logarithmic(true)
+                        .fixed_decimals(2),
+                ),
+                Pacing::Linear => Some(
+                    egui::Slider::new(&mut self.rate_log10, -3.0..=4.0)
+                        .text("log10 (sim time / s)")
+                        .fixed_decimals(1),
+                ),
+                Pacing::FlatOut => None,
+            };
+            let moved = slider.is_some_and(|slider| ui.add(slider).changed());
+            if moved || self.pacing != before {
                 actions.push(Action::Send(Command::SetSpeed(self.speed())));
-            }
-            if !self.flat_out {
-                let slider = egui::Slider::new(&mut self.rate_log10, -3.0..=4.0)
-                    .text("log10 (sim time / s)")
-                    .fixed_decimals(1);
-                if ui.add(slider).changed() {
-                    actions.push(Action::Send(Command::SetSpeed(self.speed())));
-                }
             }
             ui.separator();
             let mut pause = self.pause_at.is_some();
@@ -671,10 +765,18 @@ impl Panels {
                     .first()
                     .map_or(1.0, |r0| m.kinetic_energy / r0.kinetic_energy);
                 // A rate only while the system moves (running, or stepping while paused).
+                let idle = f.collision_rate == 0.0;
                 let pace = match &f.state {
-                    RunState::Stopped(_) => format!("{:>20}", "stopped"),
-                    RunState::Paused if f.collision_rate == 0.0 => format!("{:>20}", "paused"),
-                    _ => format!("{:>9.3e} collisions/s", f.collision_rate),
+                    RunState::Stopped(_) if self.finite_size.is_some() => "finite size reached",
+                    RunState::Stopped(_) => "stopped",
+                    RunState::Paused(Pause::FiniteSize(_)) if idle => "finite size reached",
+                    RunState::Paused(_) if idle => "paused",
+                    _ => "",
+                };
+                let pace = if pace.is_empty() {
+                    format!("{:>9.3e} collisions/s", f.collision_rate)
+                } else {
+                    format!("{pace:>20}")
                 };
                 ui.monospace(format!(
                     "t = {:<11.5}  collisions = {:<11}  N = {:<8}  E/E0 = {energy:<9.3e}  \
@@ -682,21 +784,96 @@ impl Panels {
                     m.time, m.collisions, m.n_particles, self.fps
                 ));
             }
-            if let Some(reason) = &self.stopped {
+            // A finite-size stop has the banner over the scene instead.
+            if let (Some(reason), None) = (&self.stopped, &self.finite_size) {
                 ui.colored_label(ERROR_COLOR, format!("stopped: {reason}"));
             }
         });
     }
 
-    fn speed(&self) -> Speed {
-        if self.flat_out {
-            Speed::FlatOut
+    /// What to watch in the system shown.
+    fn watch_text(&self) -> String {
+        let (config, text) = &self.watch;
+        if *config == self.config {
+            text.clone()
         } else {
-            Speed::Rate(10f64.powf(self.rate_log10))
+            generic_watch(self.config.model, self.config.dim)
+        }
+    }
+
+    /// The state of the run in words, with the reason for a pause.
+    pub fn state_text(&self) -> Option<String> {
+        let state = &self.frame.as_ref()?.state;
+        Some(match state {
+            RunState::Paused(Pause::At(t)) if self.pauses.last() == Some(t) => {
+                format!("paused at the end time t = {t:.6e}")
+            }
+            RunState::Paused(Pause::At(t)) if self.pauses.contains(t) => {
+                format!("paused at t = {t:.6e}, a stop of this preset")
+            }
+            state => state.to_string(),
+        })
+    }
+
+    /// The note over the scene: why the run waits, and what to do.
+    fn banner(&self) -> Option<(String, String, Color32)> {
+        let frame = self.frame.as_ref()?;
+        if let (Some(_), Some(reached)) = (&self.stopped, &self.finite_size) {
+            return Some((
+                format!("Finite size: the run ends at t = {:.4e}", reached.time),
+                format!(
+                    "{}. The engine cannot go on; {}.",
+                    capitalised(&reached.why),
+                    limits::ADVICE
+                ),
+                LIMIT_COLOR,
+            ));
+        }
+        let RunState::Paused(pause) = &frame.state else {
+            return None;
+        };
+        match pause {
+            Pause::FiniteSize(reached) => Some((
+                format!("Finite size reached at t = {:.4e}", reached.time),
+                format!(
+                    "{}. From here on the box, not the dynamics, sets what happens: the plots \
+                     shade these times. {}; Run goes on regardless.",
+                    capitalised(&reached.why),
+                    capitalised(limits::ADVICE)
+                ),
+                LIMIT_COLOR,
+            )),
+            Pause::At(t) if self.pauses.last() == Some(t) => Some((
+                format!("Paused at t = {t}, the end of this preset"),
+                "Raise \"pause at\" to go on, or pick another preset.".to_string(),
+                NOTE_COLOR,
+            )),
+            Pause::At(t) if self.pauses.contains(t) => Some((
+                format!("Paused at t = {t}, one of this preset's times"),
+                format!(
+                    "See What to watch. Run goes on to t = {}.",
+                    self.pause_at
+                        .map_or("the end".to_string(), |next| next.to_string())
+                ),
+                NOTE_COLOR,
+            )),
+            Pause::At(_) | Pause::Asked => None,
+        }
+    }
+
+    fn speed(&self) -> Speed {
+        match self.pacing {
+            Pacing::Log => Speed::Log(self.decades),
+            Pacing::Linear => Speed::Rate(10f64.powf(self.rate_log10)),
+            Pacing::FlatOut => Speed::FlatOut,
         }
     }
 
     fn settings(&mut self, ui: &mut egui::Ui, actions: &mut Vec<Action>) {
+        egui::CollapsingHeader::new(RichText::new("What to watch").heading())
+            .default_open(true)
+            .show(ui, |ui| ui.label(self.watch_text()));
+        ui.separator();
         ui.heading("System");
         self.preset_picker(ui, actions);
         // Validation reads /proc/meminfo (the engine's memory check): redo it only on edits.
@@ -900,7 +1077,7 @@ impl Panels {
 
         ui.separator();
         egui::CollapsingHeader::new("Help")
-            .default_open(true)
+            .default_open(false)
             .show(ui, |ui| {
                 ui.monospace("space  run / pause\ns      step by Δt\nr      reset to t = 0");
                 ui.label(
@@ -935,6 +1112,8 @@ impl Panels {
                 let (running, speed) = (self.running, self.speed());
                 *self = Self {
                     export_dir: std::mem::take(&mut self.export_dir),
+                    decades: self.decades,
+                    rate_log10: self.rate_log10,
                     ..Self::new(&preset, config.clone(), running, speed)
                 };
                 actions.push(Action::Send(Command::PauseAt(self.pause_at)));
@@ -956,9 +1135,18 @@ impl Panels {
             _ => (-2.0, 0.0),
         };
         let height = ((ui.available_height() - 120.0) / 4.0).max(80.0);
+        let now = self
+            .frame
+            .as_ref()
+            .map(|f| f.measurements.time)
+            .filter(|&t| t > 0.0)
+            .map(f64::log10);
+        let limit = self.finite_size.as_ref().map(|f| f.time.log10());
+        let marks = |plot: &mut PlotUi| time_marks(plot, now, limit);
 
         ui.label(RichText::new("E(t) / E0").color(ENERGY_COLOR));
         log_plot("energy", "E/E0", height, Corner::LeftBottom).show(ui, |plot| {
+            marks(plot);
             if let Some(&last) = energy.last() {
                 plot.line(dashed_guide(
                     guide_line(last, -s, guide_range(&energy)),
@@ -978,6 +1166,7 @@ impl Panels {
         };
         ui.label(RichText::new(mass_label).color(MASS_COLOR));
         log_plot("mass", "m", height, Corner::LeftTop).show(ui, |plot| {
+            marks(plot);
             if let Some(&last) = mass.last() {
                 plot.line(dashed_guide(
                     guide_line(last, s, guide_range(&mass)),
@@ -1009,6 +1198,7 @@ impl Panels {
             .allow_zoom(false)
             .allow_scroll(false)
             .show(ui, |plot| {
+                marks(plot);
                 plot.hline(
                     HLine::new(format!("CPY {s:.3}"), s)
                         .color(GUIDE_COLOR)
@@ -1120,6 +1310,12 @@ impl Panels {
             painter.circle_stroke(at, 8.0, Stroke::new(2.0, Color32::WHITE));
         }
 
+        if let Some((title, body, accent)) = self.banner() {
+            // In 1D the top holds the rods of the present; the bottom is free.
+            let at_top = self.config.dim != 1;
+            banner(&painter, rect, at_top, &title, &body, accent);
+        }
+
         let size = [strip.width(), strip.height()];
         if response.dragged() {
             let d = response.drag_delta();
@@ -1205,6 +1401,91 @@ impl Panels {
     }
 }
 
+/// The present time as a vertical line, and the times past the finite-size limit as a band
+/// (both in log10 t).
+fn time_marks(plot: &mut PlotUi, now: Option<f64>, limit: Option<f64>) {
+    if let Some(from) = limit {
+        plot.span(
+            Span::new("finite size", from..=f64::INFINITY)
+                .fill(LIMIT_COLOR.gamma_multiply(0.18))
+                .border_color(LIMIT_COLOR)
+                .border_width(1.5),
+        );
+    }
+    if let Some(x) = now {
+        plot.vline(
+            VLine::new("", x)
+                .color(Color32::from_gray(200))
+                .style(LineStyle::dotted_dense()),
+        );
+    }
+}
+
+/// A note over the top or the bottom of the scene: a title, then wrapped text.
+fn banner(
+    painter: &egui::Painter,
+    area: Rect,
+    at_top: bool,
+    title: &str,
+    body: &str,
+    accent: Color32,
+) {
+    let width = (area.width() - 24.0).clamp(40.0, 560.0);
+    let title = painter.layout(
+        title.to_string(),
+        egui::FontId::proportional(15.0),
+        accent,
+        width,
+    );
+    let body = painter.layout(
+        body.to_string(),
+        egui::FontId::proportional(13.0),
+        Color32::from_gray(235),
+        width,
+    );
+    let size = Vec2::new(
+        title.size().x.max(body.size().x),
+        title.size().y + 4.0 + body.size().y,
+    );
+    let y = if at_top {
+        area.min.y + 12.0
+    } else {
+        area.max.y - 12.0 - size.y
+    };
+    let at = Pos2::new(area.center().x - size.x / 2.0, y);
+    let backing = Rect::from_min_size(at, size).expand(8.0);
+    painter.rect_filled(backing, 4.0, Color32::from_black_alpha(215));
+    painter.rect_stroke(
+        backing,
+        4.0,
+        Stroke::new(1.5, accent),
+        egui::StrokeKind::Outside,
+    );
+    let below = at + Vec2::new(0.0, title.size().y + 4.0);
+    painter.galley(at, title, accent);
+    painter.galley(below, body, Color32::from_gray(235));
+}
+
+/// What to watch in a system whose preset says nothing.
+fn generic_watch(model: Model, dim: usize) -> String {
+    let s = cpy_exponent(dim);
+    match model {
+        Model::Bam => format!(
+            "Ballistic aggregation in {dim}D: spheres that touch merge, so their number falls, \
+             the mean mass m grows and every merger loses energy. E/E0 and m turn into power \
+             laws; θ_i and ζ_i level off near the dashed guide, the CPY exponent 2d/(d+2) = \
+             {s:.3}. The run pauses at its finite-size limit: fewer than 100 spheres left, \
+             or one half the box across."
+        ),
+        Model::Ggm => format!(
+            "A granular gas in {dim}D: every collision loses energy. It first cools evenly by \
+             Haff's law (θ_i near 2), then, in a box large enough, dense clusters form and the \
+             cooling slows: θ_i falls towards the dashed guide, the CPY exponent 2d/(d+2) = \
+             {s:.3}, while the mean cluster mass m grows."
+        ),
+    }
+}
+
 /// Text on a dark backing, legible over the space-time diagram.
 fn axis_label(painter: &egui::Painter, at: Pos2, align: egui::Align2, text: String) {
     let galley =
@@ -1228,6 +1509,14 @@ fn text_field(ui: &mut egui::Ui, text: &mut String, bad: bool) {
             egui::StrokeKind::Outside,
         );
     }
+}
+
+/// `text` with its first letter in upper case, to begin a sentence.
+fn capitalised(text: &str) -> String {
+    let mut chars = text.chars();
+    chars
+        .next()
+        .map_or_else(String::new, |c| c.to_uppercase().chain(chars).collect())
 }
 
 fn round_sig(x: f64, digits: i32) -> f64 {
@@ -1498,16 +1787,13 @@ mod tests {
         assert!(pass(&ctx, &mut p, vec![]).is_empty());
     }
 
-    #[test]
-    fn frames_of_a_replaced_run_are_dropped() {
-        let mut p = panels();
-        let config = p.config.clone();
-        p.on_report(Report::Started { run: 3, config });
-        let frame = |run| Frame {
+    /// A frame of run `run` at time `t` in `state`, of no particles.
+    fn frame(run: u64, t: f64, state: RunState) -> Frame {
+        Frame {
             run,
             snapshot: crate::snapshot::Snapshot::default(),
             measurements: crate::sim::Measurements {
-                time: 0.0,
+                time: t,
                 collisions: 0,
                 n_particles: 0,
                 kinetic_energy: 0.0,
@@ -1518,12 +1804,171 @@ mod tests {
             },
             counters: Default::default(),
             collision_rate: 0.0,
-            state: RunState::Running,
-        };
-        p.on_frame(frame(2));
+            state,
+        }
+    }
+
+    #[test]
+    fn frames_of_a_replaced_run_are_dropped() {
+        let mut p = panels();
+        let config = p.config.clone();
+        p.on_report(Report::Started { run: 3, config });
+        p.on_frame(frame(2, 0.0, RunState::Running));
         assert!(p.frame().is_none());
-        p.on_frame(frame(3));
+        p.on_frame(frame(3, 0.0, RunState::Running));
         assert_eq!(p.frame().map(|f| f.run), Some(3));
+    }
+
+    /// Every text one pass of the panels draws.
+    fn texts(ctx: &egui::Context, panels: &mut Panels) -> Vec<String> {
+        fn collect(shape: &egui::Shape, out: &mut Vec<String>) {
+            match shape {
+                egui::Shape::Text(text) => out.push(text.galley.text().to_string()),
+                egui::Shape::Vec(shapes) => shapes.iter().for_each(|s| collect(s, out)),
+                _ => {}
+            }
+        }
+        let input = egui::RawInput {
+            screen_rect: Some(Rect::from_min_size(Pos2::ZERO, Vec2::new(1280.0, 800.0))),
+            ..Default::default()
+        };
+        let mut output = ctx.run_ui(input, |ui| {
+            panels.show(
+                ui,
+                SceneImage {
+                    texture: None,
+                    scale: None,
+                },
+            );
+        });
+        output.textures_delta.clear();
+        let mut out = Vec::new();
+        for clipped in &output.shapes {
+            collect(&clipped.shape, &mut out);
+        }
+        out
+    }
+
+    /// Panels for `preset`, its run started.
+    fn started(preset: Preset, speed: Speed) -> Panels {
+        let config = preset.config().unwrap();
+        let mut p = Panels::new(&preset, config.clone(), true, speed);
+        p.on_report(Report::Started { run: 0, config });
+        p
+    }
+
+    /// A preset of a teacher's own: a small 2D BAM with a stop on the way.
+    fn own_preset() -> Preset {
+        let text = "description = \"mine\"\nmodel = \"bam\"\ndim = 2\nphi = 0.08\nn = 2000\n\
+                    t-end = 1000\nstops = [100]\nwatch = \"The big ones grow. Watch them.\"\n";
+        Preset::parse(text, "mine.toml").unwrap()
+    }
+
+    #[test]
+    fn the_what_to_watch_text_of_every_builtin_preset_is_shown() {
+        for name in preset::builtin_names() {
+            let preset = Preset::load(name).unwrap();
+            let watch = preset.watch.clone().unwrap();
+            let ctx = egui::Context::default();
+            let mut p = started(preset, Speed::Log(DEFAULT_DECADES));
+            // Twice: a collapsing header lays itself out on the first pass.
+            texts(&ctx, &mut p);
+            let shown = texts(&ctx, &mut p);
+            assert!(shown.contains(&watch), "{name}: {watch}");
+        }
+    }
+
+    #[test]
+    fn a_presets_watch_text_is_shown_and_another_system_gets_its_models() {
+        let ctx = egui::Context::default();
+        let mut p = started(own_preset(), Speed::FlatOut);
+        texts(&ctx, &mut p);
+        let shown = texts(&ctx, &mut p);
+        assert!(
+            shown.iter().any(|t| t == "The big ones grow. Watch them."),
+            "{shown:?}"
+        );
+        let mut config = p.config.clone();
+        config.dim = 3;
+        p.on_report(Report::Started { run: 1, config });
+        let shown = texts(&ctx, &mut p);
+        assert!(
+            shown
+                .iter()
+                .any(|t| t.starts_with("Ballistic aggregation in 3D")),
+            "{shown:?}"
+        );
+    }
+
+    #[test]
+    fn a_preset_pauses_at_its_stops_then_at_its_end() {
+        let ctx = egui::Context::default();
+        let mut p = started(own_preset(), Speed::Log(DEFAULT_DECADES));
+        assert_eq!(p.initial_commands(), vec![Command::PauseAt(Some(100.0))]);
+        p.on_frame(frame(0, 100.0, RunState::Paused(Pause::At(100.0))));
+        assert_eq!(p.take_commands(), vec![Command::PauseAt(Some(1000.0))]);
+        assert!(p.take_commands().is_empty(), "once");
+        let shown = texts(&ctx, &mut p);
+        assert!(
+            shown
+                .iter()
+                .any(|t| t == "See What to watch. Run goes on to t = 1000."),
+            "{shown:?}"
+        );
+        assert_eq!(
+            p.state_text().unwrap(),
+            "paused at t = 1.000000e2, a stop of this preset"
+        );
+        p.on_frame(frame(0, 1000.0, RunState::Paused(Pause::At(1000.0))));
+        assert_eq!(
+            p.state_text().unwrap(),
+            "paused at the end time t = 1.000000e3"
+        );
+        // A reset starts from the first stop again.
+        let config = p.config.clone();
+        assert_eq!(
+            pass(&ctx, &mut p, vec![key(Key::R)]),
+            vec![
+                Action::Send(Command::PauseAt(Some(100.0))),
+                Action::Send(Command::Reset(Box::new(config)))
+            ]
+        );
+    }
+
+    #[test]
+    fn finite_size_is_said_in_the_status_line_and_a_banner() {
+        let ctx = egui::Context::default();
+        let mut p = started(own_preset(), Speed::Log(DEFAULT_DECADES));
+        let reached = FiniteSize {
+            time: 1467.8,
+            why: "fewer than 100 spheres are left (99)".into(),
+        };
+        p.on_report(Report::FiniteSize {
+            run: 0,
+            reached: reached.clone(),
+        });
+        p.on_frame(frame(
+            0,
+            reached.time,
+            RunState::Paused(Pause::FiniteSize(reached)),
+        ));
+        let shown = texts(&ctx, &mut p);
+        let has = |part: &str| shown.iter().any(|t| t.contains(part));
+        assert!(has("finite size reached  "), "status line: {shown:?}");
+        assert!(has("Finite size reached at t = 1.4678e3"), "{shown:?}");
+        assert!(has("bigger box"), "what to change: {shown:?}");
+        assert!(has("finite size"), "the plots' band: {shown:?}");
+    }
+
+    #[test]
+    fn in_log_time_a_step_multiplies_the_time() {
+        let ctx = egui::Context::default();
+        let mut p = started(Preset::load("haff").unwrap(), Speed::Log(DEFAULT_DECADES));
+        pass(&ctx, &mut p, vec![]);
+        assert_eq!(
+            pass(&ctx, &mut p, vec![key(Key::S)]),
+            vec![Action::Send(Command::StepFactor(2.0))]
+        );
     }
 
     /// A 1D system of two rods, at time `t`.
