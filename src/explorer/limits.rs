@@ -21,7 +21,7 @@
 //! 2D φ = 0.196 and 3D φ = 0.065: there the cluster rule is the only one that ends a run before a
 //! single sphere is left.
 
-use crate::analysis::exponents::DEFAULT_MIN_PARTICLES;
+use crate::analysis::options::DEFAULT_MIN_PARTICLES;
 use crate::observe::Row;
 use crate::sim::{Model, SimError};
 
