@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use clump::io::checkpoint;
-use clump::io::preset::Preset;
+use clump::io::preset::{self, Preset};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 
@@ -76,22 +76,12 @@ fn any_value() -> impl Strategy<Value = String> {
     ]
 }
 
-const KEYS: [&str; 14] = [
-    "description",
-    "model",
-    "dim",
-    "phi",
-    "n",
-    "box",
-    "e",
-    "seed",
-    "tc",
-    "elastic-below",
-    "velocities",
-    "t-end",
-    "color-by",
-    "unknown-key",
-];
+/// Every key a preset may have, and one it may not.
+fn keys() -> Vec<&'static str> {
+    let mut keys = preset::KEYS.to_vec();
+    keys.push("unknown-key");
+    keys
+}
 
 proptest! {
     #![proptest_config(config(384))]
@@ -117,7 +107,7 @@ proptest! {
     #[test]
     fn any_value_for_any_key_is_read_or_refused_in_one_sentence(
         which in any::<prop::sample::Index>(),
-        key in prop::sample::select(KEYS.as_slice()),
+        key in prop::sample::select(keys()),
         value in any_value(),
     ) {
         let texts = builtin_texts();
