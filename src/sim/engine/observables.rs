@@ -1,0 +1,209 @@
+//! What the state says: its time, counters, energy, momentum, particles and snapshots.
+
+use crate::sim::collide::CollisionRule;
+use crate::sim::vector::{Vector, norm2};
+use crate::snapshot::Snapshot;
+
+use super::storage::PerParticle;
+use super::{Body, Counters, Particle, Prediction, Simulation};
+
+impl<const D: usize> Simulation<D> {
+    pub fn time(&self) -> f64 {
+        self.time
+    }
+
+    /// Checks the internal invariants of a state read from outside (a checkpoint), so that a
+    /// damaged one is refused instead of failing later.
+    pub fn validate(&self) -> Result<(), String> {
+        let n = self.bodies.len();
+        if [self.alive.len(), self.predictions.len()] != [n; 2] {
+            return Err("particle arrays differ in length".into());
+        }
+        if !self.mass.fits(n, self.rule) {
+            return Err("the masses do not fit the particles or the collision rule".into());
+        }
+        if !self.diameter.fits(n, self.rule) {
+            return Err("the diameters do not fit the particles or the collision rule".into());
+        }
+        if let PerParticle::Equal(diameter) = self.diameter
+            && diameter != self.max_diameter
+        {
+            return Err(
+                "the spheres are said to be equal but their size is not the largest".into(),
+            );
+        }
+        if self.alive.iter().filter(|&&a| a).count() != self.n_alive {
+            return Err("the live-particle count does not match".into());
+        }
+        if !(self.box_len > 0.0 && self.box_len.is_finite() && self.time >= 0.0) {
+            return Err("box side or time out of range".into());
+        }
+        if self
+            .predictions
+            .iter()
+            .any(|p| p.partner as usize >= n || p.crossing as usize >= 2 * D)
+        {
+            return Err("a prediction names a particle that does not exist".into());
+        }
+        // The step takes a prediction for valid without asking whether the partner is alive.
+        if self.live().any(|i| {
+            let p = &self.predictions[i];
+            let j = p.partner as usize;
+            !self.alive[j]
+                && p.collision_time < f64::INFINITY
+                && self.bodies[j].count == p.partner_count
+        }) {
+            return Err("a prediction names a merged-away partner as if it were alive".into());
+        }
+        if !self.grid.is_consistent(n, &self.alive) {
+            return Err("the cell lists are inconsistent".into());
+        }
+        if !self.queue.is_consistent(n) {
+            return Err("the event queue is inconsistent".into());
+        }
+        // The step tells an event's kind by its time, so the times must be the predictions'.
+        if !self.queue_matches_predictions() {
+            return Err("the event queue does not match the predictions".into());
+        }
+        Ok(())
+    }
+
+    pub fn box_len(&self) -> f64 {
+        self.box_len
+    }
+
+    pub fn rule(&self) -> CollisionRule {
+        self.rule
+    }
+
+    pub fn counters(&self) -> Counters {
+        self.counters
+    }
+
+    pub fn n_alive(&self) -> usize {
+        self.n_alive
+    }
+
+    /// Σ over collisions of r_ij · Δp_i, the collisional part of the virial.
+    pub fn virial(&self) -> f64 {
+        self.virial
+    }
+
+    /// Kinetic energy removed by collisions so far (exactly bookkept per collision).
+    pub fn energy_lost(&self) -> f64 {
+        self.energy_lost
+    }
+
+    pub fn max_diameter(&self) -> f64 {
+        self.max_diameter
+    }
+
+    pub fn kinetic_energy(&self) -> f64 {
+        self.live()
+            .map(|i| 0.5 * self.mass.of(i) * norm2(&self.bodies[i].vel))
+            .sum()
+    }
+
+    /// Σ m v² over particles, and Σ v²: the sums behind temperature and v_rms.
+    pub fn velocity_moments(&self) -> (f64, f64) {
+        self.live().fold((0.0, 0.0), |(mv2, v2), i| {
+            let s = norm2(&self.bodies[i].vel);
+            (mv2 + self.mass.of(i) * s, v2 + s)
+        })
+    }
+
+    pub fn momentum(&self) -> Vector<D> {
+        std::array::from_fn(|k| {
+            self.live()
+                .map(|i| self.mass.of(i) * self.bodies[i].vel[k])
+                .sum()
+        })
+    }
+
+    pub fn total_mass(&self) -> f64 {
+        self.live().map(|i| self.mass.of(i)).sum()
+    }
+
+    /// Σ σ^d over particles: proportional to the volume they fill.
+    pub fn total_diameter_power(&self) -> f64 {
+        self.live()
+            .map(|i| self.diameter.of(i).powi(D as i32))
+            .sum()
+    }
+
+    /// Every live particle at the current time.
+    pub fn particles(&self) -> Vec<Particle<D>> {
+        self.live()
+            .map(|i| Particle {
+                pos: self.position_now(i),
+                vel: self.bodies[i].vel,
+                diameter: self.diameter.of(i),
+                mass: self.mass.of(i),
+            })
+            .collect()
+    }
+
+    pub fn snapshot(&self) -> Snapshot {
+        let mut snapshot = Snapshot::default();
+        self.snapshot_into(&mut snapshot, true);
+        snapshot
+    }
+
+    /// [`Self::snapshot`] into the buffers of `out`, which keep their room from one call to
+    /// the next; without `velocities` (the cluster search needs none) those are left empty.
+    pub fn snapshot_into(&self, out: &mut Snapshot, velocities: bool) {
+        let pad = |v: Vector<D>| -> [f32; 3] {
+            std::array::from_fn(|k| if k < D { v[k] as f32 } else { 0.0 })
+        };
+        out.time = self.time;
+        out.dim = D;
+        out.box_len = self.box_len;
+        // Exactly the room needed: a run's observer keeps two copies, counted in its memory.
+        let n = self.n_alive();
+        for values in [&mut out.diameters, &mut out.masses] {
+            values.clear();
+            values.reserve_exact(n);
+        }
+        out.positions.clear();
+        out.positions.reserve_exact(n);
+        out.positions
+            .extend(self.live().map(|i| pad(self.position_now(i))));
+        out.velocities.clear();
+        if velocities {
+            out.velocities.reserve_exact(n);
+            out.velocities
+                .extend(self.live().map(|i| pad(self.bodies[i].vel)));
+        }
+        out.diameters
+            .extend(self.live().map(|i| self.diameter.of(i) as f32));
+        out.masses
+            .extend(self.live().map(|i| self.mass.of(i) as f32));
+    }
+
+    /// The largest relative overlap 1 − r/σ_ij among all pairs (0 if none): a check for tests and
+    /// watchdogs, O(N) through the cells.
+    pub fn max_overlap(&self) -> f64 {
+        let mut worst: f64 = 0.0;
+        for i in self.live() {
+            self.for_each_neighbour(i, |k| {
+                if k > i {
+                    let dr = self.separation_now(i, k);
+                    let contact = self.contact(i, k);
+                    worst = worst.max(1.0 - norm2(&dr).sqrt() / contact);
+                }
+            });
+        }
+        worst
+    }
+
+    /// Memory held by the engine, in bytes.
+    pub fn bytes(&self) -> usize {
+        self.bodies.capacity() * std::mem::size_of::<Body<D>>()
+            + self.mass.bytes()
+            + self.diameter.bytes()
+            + self.alive.capacity()
+            + self.predictions.capacity() * std::mem::size_of::<Prediction>()
+            + self.grid.bytes()
+            + self.queue.bytes()
+    }
+}
