@@ -5,17 +5,19 @@
 //!
 //! # Layers
 //!
-//! The layers, from the bottom up: each builds on those above it in this list. The engine has
-//! no GPU, window or file dependency; only [`render`] and [`explorer`] use the GPU.
+//! The layers, from the bottom up: a module uses only those above it in this list (see
+//! `docs/architecture.md`). The engine has no GPU, window or file dependency; only [`render`]
+//! and [`explorer`] use the GPU.
 //!
 //! | module | what it holds |
 //! |---|---|
+//! | [`snapshot`], [`error`] | a dimension-free picture of the state at one instant; the error of bad input |
 //! | [`sim`] | the engine: one generic `Simulation<D>` for d = 1, 2, 3, chosen at run time through [`sim::AnySimulation`]; particles, calendar event queue, cell lists, collision rules (restitution with a collapse guard, or merging), initial states; f64 throughout, no GPU or UI |
-//! | [`snapshot`] | a dimension-free picture of the state at one instant, for rendering and output |
-//! | [`observe`] | what is measured along a run: energy, v_rms, mean mass, the granular gas's clusters |
-//! | [`io`] | checkpoints, extended XYZ, presets |
-//! | [`analysis`] | ensemble averages, instantaneous exponents, extrapolations, fits, plots (`clump analyze`) |
-//! | [`render`] | wgpu renderer for discs, spheres and rods into any texture; headless PNG; space-time diagrams |
+//! | [`observe`] | what is measured along a run: energy, v_rms, mean mass, the granular gas's clusters, on a thread of their own |
+//! | [`io`] | CSV and JSON outputs, checkpoint files, extended XYZ |
+//! | [`analysis`] | ensemble averages, instantaneous exponents, extrapolations, plateaus, fits, plots (`clump analyze`) |
+//! | [`run`] | systems as users give them, presets, run plans, the run loop with checkpoints, resume and stop requests, ensembles |
+//! | [`render`] | wgpu renderer for discs, spheres and rods into any texture; headless PNG; movies; space-time diagrams |
 //! | [`explorer`] | the interactive window (winit + egui): a simulation thread, a triple buffer, live plots |
 //! | [`cli`] | argument parsing and printing of the `clump` subcommands |
 //!
@@ -41,9 +43,11 @@
 pub mod allocator;
 pub mod analysis;
 pub mod cli;
+pub mod error;
 pub mod explorer;
 pub mod io;
 pub mod observe;
 pub mod render;
+pub mod run;
 pub mod sim;
 pub mod snapshot;

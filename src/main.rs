@@ -2,9 +2,9 @@ use std::process::ExitCode;
 
 use clap::Parser;
 use clump::allocator::EngineAllocator;
-use clump::cli::run::Interrupted;
+use clump::cli::explore::{self, ExploreArgs};
 use clump::cli::{Cli, Command, UsageError, analyze, bench, paper, render, run};
-use clump::explorer::{self, ExploreArgs};
+use clump::run::Interrupted;
 
 #[global_allocator]
 static ALLOCATOR: EngineAllocator = EngineAllocator;
@@ -18,9 +18,9 @@ fn main() -> ExitCode {
         Some(Command::Render(args)) => render::execute(args),
         Some(Command::Analyze(args)) => analyze(args),
         Some(Command::Paper(args)) => paper::execute(args),
-        Some(Command::Explore(args)) => explorer::execute(args),
+        Some(Command::Explore(args)) => explore::execute(args),
         // With no subcommand clump opens the explorer on its default system.
-        None => explorer::execute(&ExploreArgs::defaults()),
+        None => explore::execute(&ExploreArgs::defaults()),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -13,8 +13,8 @@ use clump::explorer::worker::{
     Command as SimCommand, Frame, MAX_LAG, Pause, Report, RunState, SPACETIME_DT0, SPACETIME_ROWS,
     Speed, Worker, WorkerOptions,
 };
-use clump::io::preset::{self, Preset};
 use clump::render::Palette;
+use clump::run::preset::{self, Preset};
 use clump::sim::{CollapseGuard, Model, SimConfig, SystemSize, VelocityDistribution};
 use common::{command, scratch_dir};
 
@@ -478,7 +478,7 @@ fn export_and_resume(name: &str, config: SimConfig, paused: bool) {
     }
     assert!(worker.shutdown());
     assert_eq!(dir.parent(), Some(folder.as_path()));
-    let (plan, exported) = clump::cli::run::read_checkpoint(&dir).unwrap();
+    let (plan, exported) = clump::run::read_checkpoint(&dir).unwrap();
     let t_export = exported.time();
     assert!(
         dir.file_name()
@@ -528,7 +528,7 @@ fn export_and_resume(name: &str, config: SimConfig, paused: bool) {
     );
     assert_eq!(rows[..before.len()], before[..]);
     // The run's last checkpoint stands at t_end.
-    let (_, last) = clump::cli::run::read_checkpoint(&dir).unwrap();
+    let (_, last) = clump::run::read_checkpoint(&dir).unwrap();
     assert_eq!(last.time(), plan.t_end);
     let (p1, _, mass1) = momentum(&last);
     for k in 0..3 {

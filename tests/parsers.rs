@@ -4,7 +4,7 @@
 use std::path::Path;
 
 use clump::io::checkpoint;
-use clump::io::preset::{self, Preset};
+use clump::run::preset::{self, Preset};
 use proptest::prelude::*;
 use proptest::test_runner::{Config, RngSeed};
 

@@ -2,7 +2,7 @@
 //! and damaged bytes.
 
 use clump::io::checkpoint;
-use clump::io::preset::{KEYS, Preset};
+use clump::run::preset::{KEYS, Preset};
 use clump::sim::collide::{bounce, contact_time, merge};
 use clump::sim::vector::{add_scaled, dot, norm2};
 use clump::sim::{

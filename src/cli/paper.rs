@@ -24,11 +24,12 @@ use rayon::prelude::*;
 
 use self::chart::{BLACK_LINE, Chart, PALETTE, Series};
 use self::preset::{Case, Figure, FigureKind, Guide, Scale, Target};
-use super::ensemble::{Existing, Progress, run_ensemble};
 use crate::analysis::options::DEFAULT_MIN_PARTICLES;
 use crate::analysis::plot::{Axes, power_law};
 use crate::analysis::report::Analysis;
 use crate::analysis::{AnalysisOptions, AnalyzeArgs, Ensemble, analyze, run_analyze};
+use crate::cli::render::snapshot_painter;
+use crate::run::{Existing, Progress, RunOptions, run_ensemble};
 use crate::sim::Model;
 
 #[derive(Args, Clone, Debug)]
@@ -97,7 +98,7 @@ pub fn execute(args: &PaperArgs) -> anyhow::Result<()> {
     let out = slurm::out_dir(args);
     let target_dir = out.join(&target.name);
     let runs_dir = out.join("runs");
-    super::run::prepare_out_dir(&target_dir, true)?;
+    crate::run::prepare_out_dir(&target_dir, true)?;
     let started = Instant::now();
 
     let total: u64 = target.cases.iter().map(|c| c.runs).sum();
@@ -115,7 +116,10 @@ pub fn execute(args: &PaperArgs) -> anyhow::Result<()> {
                 Existing::Reuse,
                 // Nothing resumes a member's checkpoint here: an interrupted run is run
                 // again, which gives the same result.
-                None,
+                RunOptions {
+                    painter: Some(snapshot_painter),
+                    ..RunOptions::default()
+                },
                 &progress,
             )
         })

@@ -9,13 +9,13 @@ use clap::{Args, ValueEnum};
 use indicatif::{ProgressBar, ProgressStyle};
 
 use super::{ModelArgs, usage};
-use crate::io::xyz;
 use crate::render::headless::Headless;
 use crate::render::movie::{self, MovieFormat, MovieWriter};
 use crate::render::spacetime::SpacetimeDiagram;
 use crate::render::{
     Camera2d, Camera3d, ColorBy, ColorRange, Coloring, Palette, RenderError, Slab, View,
 };
+use crate::run::snapshots::{Painter, file_stem};
 use crate::sim::{AnySimulation, Model, SimConfig, SimError};
 use crate::snapshot::Snapshot;
 
@@ -571,19 +571,6 @@ pub fn default_view(model: Model) -> View {
     }
 }
 
-/// `t0001000` for t = 1000, `t0000012.5` for t = 12.5: zero-padded so that names sort by time
-/// up to t = 10⁷, and the fraction written exactly (shortest round-trip digits), so that
-/// distinct times give distinct names (times are ≥ 0 and never -0, see [`parse_time`]).
-pub fn file_stem(t: f64) -> String {
-    let digits = format!("{t}");
-    let (whole, fraction) = digits.split_once('.').unwrap_or((&digits, ""));
-    if fraction.is_empty() {
-        format!("t{whole:0>7}")
-    } else {
-        format!("t{whole:0>7}.{fraction}")
-    }
-}
-
 /// Every row of a space-time diagram is held until the end (the colour range spans all rows),
 /// at 8 bytes a pixel, and the picture takes 4 more.
 fn check_spacetime_memory(rows: u32, width: u32) -> anyhow::Result<()> {
@@ -646,7 +633,7 @@ pub fn execute(args: &RenderArgs) -> anyhow::Result<()> {
     }
     match plan.spacetime {
         Some(rows) => {
-            let mut sim = super::set_up(&plan.config)?;
+            let mut sim = crate::run::system::set_up(&plan.config)?;
             render_spacetime(&plan, &mut sim, rows, &progress)?;
         }
         None => {
@@ -677,7 +664,7 @@ pub fn execute(args: &RenderArgs) -> anyhow::Result<()> {
                 )),
                 _ => None,
             };
-            let mut sim = super::set_up(&plan.config)?;
+            let mut sim = crate::run::system::set_up(&plan.config)?;
             match movie {
                 Some((movie, path)) => {
                     render_movie(&plan, &mut sim, &mut headless, &progress, movie, path)?
@@ -852,82 +839,60 @@ impl Progress {
     }
 }
 
-/// Writes `DIR/snapshots/t….xyz` and, in 2D and 3D, `t….png` in the default view, for
-/// `clump run --snapshots`.
-pub struct SnapshotWriter {
-    dir: PathBuf,
-    /// `None` in 1D, or after a warning that the pictures are skipped.
+/// Draws `clump run --snapshots` pictures in the default view: `t….png` beside each XYZ file,
+/// in 2D and 3D.
+struct SnapshotPainter {
+    /// `None` after a warning that the pictures are skipped.
     headless: Option<Headless>,
     view: View,
     supersample: u32,
-    /// The configuration, for every XYZ header.
-    header: Vec<(&'static str, String)>,
 }
 
 /// Pictures along a run are a by-product: the run is never lost over one.
 const SNAPSHOT_SIDE: u32 = 1024;
 
-impl SnapshotWriter {
-    pub fn new(dir: &Path, config: &SimConfig) -> anyhow::Result<Self> {
-        std::fs::create_dir_all(dir)
-            .map_err(|e| usage(format!("--snapshots: cannot create {}: {e}", dir.display())))?;
-        let headless = if config.dim == 1 {
-            None
-        } else {
-            match Headless::new() {
-                Ok(h) => Some(h),
-                Err(e) => {
-                    eprintln!("warning: snapshot PNGs skipped, only XYZ files written: {e}");
-                    None
-                }
-            }
-        };
-        let model = match config.model {
-            Model::Bam => "bam",
-            Model::Ggm => "ggm",
-        };
-        let header = vec![
-            ("program", "clump".to_string()),
-            ("version", env!("CARGO_PKG_VERSION").to_string()),
-            ("model", model.to_string()),
-            ("dim", config.dim.to_string()),
-            ("phi", config.phi.to_string()),
-            ("n0", config.n.to_string()),
-            ("e", config.e.to_string()),
-            ("seed", config.seed.to_string()),
-        ];
-        Ok(Self {
-            dir: dir.to_path_buf(),
-            headless,
+/// The painter of a run's snapshots: none in 1D, nor where no GPU adapter opens (with a
+/// warning: only the XYZ files are written).
+pub fn snapshot_painter(config: &SimConfig) -> Option<Box<dyn Painter>> {
+    if config.dim == 1 {
+        return None;
+    }
+    match Headless::new() {
+        Ok(headless) => Some(Box::new(SnapshotPainter {
+            headless: Some(headless),
             view: default_view(config.model),
             supersample: default_supersample(config.dim),
-            header,
-        })
+        })),
+        Err(e) => {
+            eprintln!("warning: snapshot PNGs skipped, only XYZ files written: {e}");
+            None
+        }
+    }
+}
+
+impl Painter for SnapshotPainter {
+    fn extension(&self) -> &'static str {
+        "png"
     }
 
-    pub fn write(&mut self, snapshot: &Snapshot) -> anyhow::Result<()> {
-        let stem = file_stem(snapshot.time);
-        let xyz_path = self.dir.join(format!("{stem}.xyz"));
-        xyz::write_file(&xyz_path, snapshot, &self.header)
-            .map_err(|e| anyhow::anyhow!("cannot write {}: {e}", xyz_path.display()))?;
-        if let Some(headless) = &mut self.headless {
-            let png_path = self.dir.join(format!("{stem}.png"));
-            if let Err(e) = headless.render_png(
-                snapshot,
-                &self.view,
-                SNAPSHOT_SIDE,
-                SNAPSHOT_SIDE,
-                self.supersample,
-                &png_path,
-            ) {
-                eprintln!(
-                    "warning: snapshot PNGs skipped from t = {} on, XYZ files still written: {e}",
-                    snapshot.time
-                );
-                self.headless = None;
-            }
+    fn paint(&mut self, snapshot: &Snapshot, path: &Path) {
+        let Some(headless) = &mut self.headless else {
+            return;
+        };
+        if let Err(e) = headless.render_png(
+            snapshot,
+            &self.view,
+            SNAPSHOT_SIDE,
+            SNAPSHOT_SIDE,
+            self.supersample,
+            path,
+        ) {
+            eprintln!(
+                "warning: snapshot PNGs skipped from t = {} on, XYZ files still written: {e}",
+                snapshot.time
+            );
+            self.headless = None;
         }
-        Ok(())
     }
 }
 
@@ -1043,18 +1008,6 @@ mod tests {
         let mut argv = vec!["render"];
         argv.extend_from_slice(args);
         Cli::try_parse_from(argv)?.render.plan()
-    }
-
-    #[test]
-    fn file_names_sort_by_time_and_keep_fractions() {
-        assert_eq!(file_stem(0.0), "t0000000");
-        assert_eq!(file_stem(1000.0), "t0001000");
-        assert_eq!(file_stem(12.5), "t0000012.5");
-        assert_eq!(file_stem(0.001), "t0000000.001");
-        let mut names: Vec<String> = [0.5, 3.0, 12.5, 100.0, 1e4].map(file_stem).to_vec();
-        let sorted = names.clone();
-        names.sort();
-        assert_eq!(names, sorted);
     }
 
     #[test]

@@ -18,12 +18,9 @@ pub mod series;
 mod ui;
 pub mod worker;
 
-use std::path::PathBuf;
-
-use clap::Args;
-
-use crate::cli::{ModelArgs, usage};
-use crate::io::preset::{Preset, flag_defaults};
+use crate::error::usage;
+use crate::run::preset::Preset;
+pub use app::{Outcome, WindowOptions};
 use worker::{Speed, Worker};
 
 /// The preset shown when no system is given (also `clump` with no subcommand).
@@ -32,112 +29,6 @@ pub const DEFAULT_PRESET: &str = "clustering";
 /// The default pace: half a decade of simulated time per wall second, so that the ten decades
 /// from t = 0.01 to 10⁸ take 20 s and a preset's few decades a few seconds each.
 pub const DEFAULT_DECADES: f64 = 0.5;
-
-#[derive(Args, Clone, Debug)]
-pub struct ExploreArgs {
-    #[command(flatten)]
-    pub model: ModelArgs,
-    /// A built-in preset (clustering, fig1, fig6, fig10, ggm-1d, ggm-2d, maxwell, haff,
-    /// aggregation-1d/2d/3d) or the path of a preset file; instead of the model flags
-    #[arg(long, conflicts_with_all = [
-        "model", "dim", "phi", "n", "box_len", "e", "seed", "tc", "elastic_below", "velocities",
-    ])]
-    pub preset: Option<String>,
-    /// Decades of simulated time per wall-clock second, from t = 0.01 on: the default pace
-    /// (0.5), which gives each decade of the power-law dynamics the same wall time
-    #[arg(long, conflicts_with_all = ["speed", "flat_out"])]
-    pub decades: Option<f64>,
-    /// Simulated time per wall-clock second, at an even pace
-    #[arg(long, conflicts_with = "flat_out")]
-    pub speed: Option<f64>,
-    /// Run the simulation as fast as it goes
-    #[arg(long)]
-    pub flat_out: bool,
-    /// Draw this many frames of the running system, print the frame rate and exit
-    #[arg(long)]
-    pub frames: Option<u64>,
-    /// With --frames: save the last frame, panels included, as this PNG
-    #[arg(long, requires = "frames")]
-    pub screenshot: Option<PathBuf>,
-    /// Window size in pixels, WIDTHxHEIGHT
-    #[arg(long, default_value = "1280x800", value_parser = parse_size)]
-    pub window: [u32; 2],
-}
-
-impl ExploreArgs {
-    /// The arguments of a bare `clump explore`.
-    pub fn defaults() -> Self {
-        use clap::FromArgMatches;
-        let command = Self::augment_args(clap::Command::new("explore"));
-        command
-            .try_get_matches_from(["explore"])
-            .and_then(|m| Self::from_arg_matches(&m))
-            .expect("every explore flag is optional or has a default")
-    }
-
-    /// The preset to show: the one named, one made of the model flags, or the default.
-    fn preset(&self) -> anyhow::Result<Preset> {
-        if let Some(name) = &self.preset {
-            return Preset::load(name).map_err(|e| usage(e.to_string()));
-        }
-        let m = &self.model;
-        let defaults = flag_defaults();
-        let any_model_flag = m.model.is_some()
-            || m.dim.is_some()
-            || m.phi.is_some()
-            || m.n.is_some()
-            || m.box_len.is_some()
-            || m.e != defaults.e
-            || m.seed != defaults.seed
-            || m.tc != defaults.tc
-            || m.elastic_below != defaults.elastic_below
-            || m.velocities != defaults.velocities;
-        if !any_model_flag {
-            return Preset::load(DEFAULT_PRESET).map_err(|e| usage(e.to_string()));
-        }
-        let config = m.to_config()?;
-        Ok(Preset {
-            name: format!("{:?}-{}d", config.model, config.dim).to_lowercase(),
-            description: format!(
-                "{} in {}D, φ = {:.4}, N = {}, L = {:.4}",
-                match config.model {
-                    crate::sim::Model::Bam => "ballistic aggregation".to_string(),
-                    crate::sim::Model::Ggm => format!("granular gas e = {}", config.e),
-                },
-                config.dim,
-                config.phi,
-                config.n,
-                config.box_len
-            ),
-            model: config.model,
-            dim: config.dim,
-            phi: config.phi,
-            n: m.n,
-            box_len: m.box_len,
-            e: Some(m.e),
-            seed: Some(m.seed),
-            tc: Some(m.tc),
-            elastic_below: Some(m.elastic_below),
-            velocities: Some(m.velocities),
-            t_end: None,
-            stops: Vec::new(),
-            color_by: None,
-            watch: None,
-        })
-    }
-}
-
-fn parse_size(text: &str) -> Result<[u32; 2], String> {
-    let bad = || format!("`{text}` is not a window size; give WIDTHxHEIGHT, e.g. 1280x800");
-    let (w, h) = text.split_once(['x', 'X']).ok_or_else(bad)?;
-    let (w, h): (u32, u32) = (w.parse().map_err(|_| bad())?, h.parse().map_err(|_| bad())?);
-    if !(64..=16384).contains(&w) || !(64..=16384).contains(&h) {
-        return Err(format!(
-            "`{text}`: each side must be between 64 and 16384 pixels"
-        ));
-    }
-    Ok([w, h])
-}
 
 /// The sentence for a machine without a display.
 pub const NO_DISPLAY: &str = "cannot open the explorer window: neither WAYLAND_DISPLAY nor DISPLAY \
@@ -150,78 +41,19 @@ fn display_available() -> bool {
         .any(|v| std::env::var_os(v).is_some_and(|s| !s.is_empty()))
 }
 
-/// `clump explore`: opens the window on the system the arguments name.
-pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
-    let preset = args.preset()?;
+/// Opens the window on `preset`'s system, paced by `speed`, and runs it until it is closed
+/// (or the frames asked for are drawn).
+pub fn open(preset: &Preset, speed: Speed, window: WindowOptions) -> anyhow::Result<Outcome> {
     let config = preset.config().map_err(|e| usage(e.to_string()))?;
-    if let Some(speed) = args.speed
-        && !(speed > 0.0 && speed.is_finite())
-    {
-        return Err(usage(format!(
-            "--speed {speed} must be a finite simulated time per second > 0"
-        )));
-    }
-    if let Some(decades) = args.decades
-        && !(decades > 0.0 && decades.is_finite())
-    {
-        return Err(usage(format!(
-            "--decades {decades} must be a finite number of decades per second > 0"
-        )));
-    }
-    if args.frames == Some(0) {
-        return Err(usage("--frames 0: give at least one frame"));
-    }
     if !display_available() {
         anyhow::bail!(NO_DISPLAY);
     }
     let event_loop = winit::event_loop::EventLoop::new()
         .map_err(|e| anyhow::anyhow!("cannot open the explorer window: {e}"))?;
-
-    let speed = match (args.flat_out, args.speed, args.decades) {
-        (true, _, _) => Speed::FlatOut,
-        (_, Some(rate), _) => Speed::Rate(rate),
-        (_, _, decades) => Speed::Log(decades.unwrap_or(DEFAULT_DECADES)),
-    };
-    let panels = ui::Panels::new(&preset, config.clone(), true, speed);
+    let panels = ui::Panels::new(preset, config.clone(), true, speed);
     let worker = Worker::spawn(config, panels.worker_options(speed))?;
     for command in panels.initial_commands() {
         worker.send(command);
     }
-    let window = app::WindowOptions {
-        title: preset.name.clone(),
-        size: args.window,
-        frames: args.frames,
-        screenshot: args.screenshot.clone(),
-    };
-    let outcome = app::run(window, panels, worker, event_loop)?;
-    if args.frames.is_some() {
-        let fps = outcome.frames as f64 / outcome.seconds.max(1e-9);
-        println!(
-            "explorer: {} frames in {:.2} s: {fps:.1} frames per second; {} particles in {}D \
-             on {}; simulation {:.3e} collisions/s",
-            outcome.frames,
-            outcome.seconds,
-            outcome.particles,
-            outcome.dim,
-            outcome.adapter,
-            outcome.collision_rate
-        );
-        let rect = |r: Option<[f32; 4]>| {
-            r.map_or("none".to_string(), |r| {
-                format!("{:.0},{:.0},{:.0},{:.0}", r[0], r[1], r[2], r[3])
-            })
-        };
-        println!(
-            "final: t = {:.6e}, N = {}, {}",
-            outcome.time,
-            outcome.particles,
-            outcome.state.as_deref().unwrap_or("not started")
-        );
-        println!(
-            "layout: scene {} plots {}",
-            rect(outcome.scene_rect),
-            rect(outcome.plots_rect)
-        );
-    }
-    Ok(())
+    app::run(window, panels, worker, event_loop)
 }

@@ -14,11 +14,11 @@ use std::time::{Duration, Instant};
 
 use super::channel::{Publisher, Subscriber, triple_buffer};
 use super::limits::{self, FiniteSize};
-use crate::cli::run::{Handover, write_resumable};
 use crate::observe::sensitivity::ClusterRow;
 use crate::observe::{self, ClusterDefinition, Observation, Observer, Row};
 use crate::render::spacetime::RodRow;
 use crate::render::{Camera2d, Coloring};
+use crate::run::{Handover, write_resumable};
 use crate::sim::{AnySimulation, Counters, Measurements, Model, SimConfig};
 use crate::snapshot::Snapshot;
 

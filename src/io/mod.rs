@@ -2,7 +2,6 @@
 //! presets, and snapshots as extended XYZ.
 
 pub mod checkpoint;
-pub mod preset;
 pub mod xyz;
 
 use std::fs::File;

@@ -12,8 +12,9 @@ use std::path::{Path, PathBuf};
 
 use serde::Deserialize;
 
-use super::super::run::{RunArgs, RunPlan};
+use super::super::run::RunArgs;
 use super::super::{ClusterArgs, ModelArgs, usage};
+use crate::run::RunPlan;
 use crate::sim::config::max_initial_phi;
 use crate::sim::{CollapseGuard, Model, VelocityDistribution};
 

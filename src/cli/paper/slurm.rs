@@ -18,8 +18,9 @@ use anyhow::Context;
 
 use super::PaperArgs;
 use super::preset::{BUILTIN, Scale, Target};
-use crate::cli::ensemble::{Existing, Progress, run_dir, run_ensemble};
+use crate::cli::render::snapshot_painter;
 use crate::cli::usage;
+use crate::run::{Existing, Progress, RunOptions, run_dir, run_ensemble};
 
 /// The output directory of `clump paper` (`--out`, by default `out/paper-SCALE`).
 pub fn out_dir(args: &PaperArgs) -> PathBuf {
@@ -91,7 +92,10 @@ pub fn run_task(args: &PaperArgs, target: &Target, task: u64) -> anyhow::Result<
         &dir,
         index..index + 1,
         Existing::Reuse,
-        None,
+        RunOptions {
+            painter: Some(snapshot_painter),
+            ..RunOptions::default()
+        },
         &progress,
     );
     progress.finish();

@@ -1,6 +1,6 @@
 //! The system form: its fields as typed, and their validation into a configuration.
 
-use crate::cli::ModelArgs;
+use crate::run::system::SystemSpec;
 use crate::sim::{Model, SimConfig, VelocityDistribution};
 
 /// Which form field an error is about, to mark it.
@@ -75,7 +75,7 @@ impl Form {
             })?;
             (Some(n), None)
         };
-        let spec = ModelArgs {
+        let spec = SystemSpec {
             model: Some(self.model),
             dim: Some(self.dim),
             phi: Some(phi),

@@ -26,7 +26,7 @@ use std::path::Path;
 
 use serde::Deserialize;
 
-use crate::cli::ModelArgs;
+use super::system::SystemSpec;
 use crate::sim::{Model, SimConfig, VelocityDistribution};
 
 /// The keys a preset may have, in the order of the documentation above.
@@ -236,10 +236,10 @@ impl Preset {
         self.stops.iter().copied().chain(self.t_end).collect()
     }
 
-    /// The preset as command-line flags; keys left out take the flags' defaults.
-    pub fn model_args(&self) -> ModelArgs {
-        let defaults = flag_defaults();
-        ModelArgs {
+    /// The system of the preset; keys left out take the defaults.
+    pub fn spec(&self) -> SystemSpec {
+        let defaults = SystemSpec::default();
+        SystemSpec {
             model: Some(self.model),
             dim: Some(self.dim),
             phi: Some(self.phi),
@@ -255,7 +255,7 @@ impl Preset {
 
     /// The validated system (errors name the flag, which is also the key).
     pub fn config(&self) -> anyhow::Result<SimConfig> {
-        self.model_args().to_config()
+        self.spec().to_config()
     }
 }
 
@@ -271,16 +271,6 @@ fn check_watch(text: &str) -> Result<(), String> {
         ));
     }
     Ok(())
-}
-
-/// `ModelArgs` as clap fills it with no flags given: the defaults live in one place, the flags.
-pub fn flag_defaults() -> ModelArgs {
-    use clap::{Args, FromArgMatches};
-    let command = ModelArgs::augment_args(clap::Command::new("preset"));
-    command
-        .try_get_matches_from(["preset"])
-        .and_then(|m| ModelArgs::from_arg_matches(&m))
-        .expect("every model flag is optional or has a default")
 }
 
 #[cfg(test)]
