@@ -1,7 +1,6 @@
 //! The command line: argument types shared by the subcommands, and their validation.
 
 pub mod bench;
-pub mod ensemble;
 pub mod explore;
 pub mod paper;
 pub mod render;

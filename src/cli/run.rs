@@ -1,7 +1,7 @@
-//! `clump run`: one simulation, sampled at log-spaced times.
+//! `clump run`: one simulation sampled at log-spaced times, or an ensemble of them (`--runs`).
 
 use std::io::IsTerminal;
-use std::path::PathBuf;
+use std::path::{Path, PathBuf};
 use std::time::Duration;
 
 use clap::Args;
@@ -11,7 +11,10 @@ use super::{ClusterArgs, ModelArgs, usage};
 use crate::observe::sensitivity::search_bytes_per_particle;
 use crate::run::preset::Preset;
 use crate::run::system::{check_memory_with, size_flags};
-use crate::run::{RunOptions, RunPlan, prepare_out_dir, request_stop, resume, run_plan_with};
+use crate::run::{
+    Existing, Progress, RunOptions, RunPlan, prepare_out_dir, request_stop, resume, run_ensemble,
+    run_plan_with,
+};
 use crate::sim::{Model, SystemSize};
 
 #[derive(Args, Clone, Debug)]
@@ -182,8 +185,42 @@ pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
         .clone()
         .ok_or_else(|| usage("--out is required: the output directory"))?;
     if let Some(runs) = args.runs {
-        return super::ensemble::execute(args, &plan, &out, runs, options);
+        return execute_ensemble(args, &plan, &out, runs, options);
     }
     prepare_out_dir(&out, args.force)?;
     run_plan_with(&plan, &out, options).map(|_| ())
+}
+
+/// `clump run ... --runs K [--run-offset J]`; `options` are those of a single run.
+fn execute_ensemble(
+    args: &RunArgs,
+    plan: &RunPlan,
+    out: &Path,
+    runs: u64,
+    options: RunOptions,
+) -> anyhow::Result<()> {
+    let first = args.run_offset;
+    let end = first.checked_add(runs).ok_or_else(|| {
+        usage(format!(
+            "--run-offset {first} plus --runs {runs} overflows the run index"
+        ))
+    })?;
+    let existing = if args.force {
+        Existing::Overwrite
+    } else {
+        Existing::Refuse
+    };
+    let progress = Progress::new(runs, args.quiet);
+    let result = run_ensemble(plan, out, first..end, existing, options, &progress);
+    progress.finish();
+    let ensemble = result?;
+    if !args.quiet {
+        eprintln!(
+            "{} runs in {}; their average is in {}",
+            ensemble.num_runs(),
+            out.display(),
+            out.join("ensemble.csv").display()
+        );
+    }
+    Ok(())
 }
