@@ -42,11 +42,14 @@
 
 pub mod allocator;
 pub mod analysis;
+#[cfg(feature = "gui")]
 pub mod cli;
 pub mod error;
+#[cfg(feature = "gui")]
 pub mod explorer;
 pub mod io;
 pub mod observe;
+#[cfg(feature = "gui")]
 pub mod render;
 pub mod run;
 pub mod sim;
