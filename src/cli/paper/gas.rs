@@ -5,8 +5,9 @@ use std::fmt::Write as _;
 use plotters::prelude::SeriesLabelPosition;
 
 use super::chart::{Chart, PALETTE, Series, Style};
+use super::figures::shown_rows;
 use super::preset::{FigureKind, Target};
-use super::{Outcome, cpy, decimals, pm, shown_rows};
+use super::{Outcome, cpy, decimals, pm};
 use crate::analysis::ics::{Cooling, Plateau};
 use crate::analysis::plot::Axes;
 use crate::sim::Model;
