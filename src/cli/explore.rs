@@ -37,6 +37,10 @@ pub struct ExploreArgs {
     /// With --frames: save the last frame, panels included, as this PNG
     #[arg(long, requires = "frames")]
     pub screenshot: Option<PathBuf>,
+    /// Size of the panels' text and controls: 1 as drawn, larger for a projector or a lecture
+    /// hall (1.5 to 2); with `p` hiding the panels the scene takes the whole window
+    #[arg(long, default_value_t = 1.0)]
+    pub ui_scale: f32,
     /// Window size in pixels, WIDTHxHEIGHT
     #[arg(long, default_value = "1280x800", value_parser = parse_size)]
     pub window: [u32; 2],
@@ -101,6 +105,9 @@ impl ExploreArgs {
             stops: Vec::new(),
             color_by: None,
             watch: None,
+            crop: None,
+            camera: None,
+            slab: None,
         })
     }
 }
@@ -137,6 +144,12 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
     if args.frames == Some(0) {
         return Err(usage("--frames 0: give at least one frame"));
     }
+    if !(0.5..=4.0).contains(&args.ui_scale) {
+        return Err(usage(format!(
+            "--ui-scale {} must lie between 0.5 and 4",
+            args.ui_scale
+        )));
+    }
     let speed = match (args.flat_out, args.speed, args.decades) {
         (true, _, _) => Speed::FlatOut,
         (_, Some(rate), _) => Speed::Rate(rate),
@@ -147,6 +160,7 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
         size: args.window,
         frames: args.frames,
         screenshot: args.screenshot.clone(),
+        ui_scale: args.ui_scale,
     };
     let outcome = explorer::open(&preset, speed, window)?;
     if args.frames.is_some() {

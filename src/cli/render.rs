@@ -1,6 +1,6 @@
 //! `clump render`: simulate a system and draw it at chosen times as PNG or as the frames of a
-//! movie, or, in 1D, as a space-time diagram; the paper's snapshot figures as presets. Also the
-//! snapshot files that `clump run --snapshots` writes along a run.
+//! movie, or, in 1D, as a space-time diagram, of a system given by flags or a preset. Also the
+//! painter of the pictures that `clump run --snapshots` writes along a run.
 
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
@@ -15,7 +15,9 @@ use crate::render::spacetime::SpacetimeDiagram;
 use crate::render::{
     Camera2d, Camera3d, ColorBy, ColorRange, Coloring, Palette, RenderError, Slab, View,
 };
+use crate::run::preset::Preset;
 use crate::run::snapshots::{Painter, file_stem};
+use crate::run::system::SystemSpec;
 use crate::sim::{AnySimulation, Model, SimConfig, SimError};
 use crate::snapshot::Snapshot;
 
@@ -27,10 +29,11 @@ const MAX_SIDE: u32 = 16384;
 pub struct RenderArgs {
     #[command(flatten)]
     pub model: ModelArgs,
-    /// A figure of the paper (fig1, fig6, fig10): fills the system, times, view and --out that
-    /// are not given explicitly
-    #[arg(long)]
-    pub preset: Option<Preset>,
+    /// A built-in preset (the paper's figures fig1, fig6, fig10, or any other; see `clump
+    /// explore --help`) or a preset file: fills the system, times (its stops and t-end), view
+    /// and --out (NAME.png, or the folder NAME for several times) that are not given
+    #[arg(long, value_name = "NAME|FILE")]
+    pub preset: Option<String>,
     /// Times to draw, comma-separated (0 is the initial state); with --movie, the frame times
     #[arg(long, value_delimiter = ',', value_parser = parse_time, value_name = "T,...")]
     pub at: Vec<f64>,
@@ -207,88 +210,6 @@ pub enum Scale {
     Log,
 }
 
-/// The paper's snapshot figures. The paper gives the systems but not all times; see
-/// `PresetSpec` for the choices.
-#[derive(Clone, Copy, Debug, PartialEq, Eq, ValueEnum)]
-pub enum Preset {
-    /// 2D BAM, φ = 0.08, L = 512 at t = 100 and 1000, the central quarter of the box
-    Fig1,
-    /// 3D BAM, φ = 0.052, L = 64 at t = 100
-    Fig6,
-    /// 3D GGM, e = 0.8, φ = 0.1, L = 120 at t = 1000 (clustered), a slab seen from above
-    Fig10,
-}
-
-/// What a preset fills in. The restitution coefficient is not among them: fig10's e = 0.8 is
-/// the default of `--e`.
-struct PresetSpec {
-    model: Model,
-    dim: usize,
-    phi: f64,
-    box_len: f64,
-    at: &'static [f64],
-    /// 2D crop (x0, y0, x1, y1).
-    crop: Option<[f32; 4]>,
-    /// 3D camera: yaw and pitch in degrees, distance.
-    camera: Option<[f32; 3]>,
-    slab: Option<Slab>,
-    out: &'static str,
-}
-
-impl Preset {
-    fn spec(self) -> PresetSpec {
-        match self {
-            // "Late enough times so that the clusters are reasonably well grown", "only parts of
-            // the original system": t = 100 and 1000, when 26,700 discs have become about 1,400
-            // and 175 clusters of mean mass 19 and 150 initial discs (by t = 10⁴ only ~20 are
-            // left in the whole box). The crop is the central quarter of the box, so that a
-            // wide image shows more of the box rather than the empty space beyond it.
-            Preset::Fig1 => PresetSpec {
-                model: Model::Bam,
-                dim: 2,
-                phi: 0.08,
-                box_len: 512.0,
-                at: &[100.0, 1000.0],
-                crop: Some([128.0, 128.0, 384.0, 384.0]),
-                camera: None,
-                slab: None,
-                out: "fig1",
-            },
-            Preset::Fig6 => PresetSpec {
-                model: Model::Bam,
-                dim: 3,
-                phi: 0.052,
-                box_len: 64.0,
-                at: &[100.0],
-                crop: None,
-                camera: None,
-                slab: None,
-                out: "fig6.png",
-            },
-            // The gas leaves Haff's law at t ≈ 100, clusters from t ≈ 500 and holds its ICS
-            // plateau (local slope of E near −6/5) from t ≈ 10³ until finite size sets in near
-            // 7·10³ (fig11 at the paper scale): t = 3000 is the middle of the ICS in ln t. The
-            // view is a slab of 6 diameters through the middle, seen from above (the whole
-            // box is opaque after a few mean free paths and shows only its faces).
-            Preset::Fig10 => PresetSpec {
-                model: Model::Ggm,
-                dim: 3,
-                phi: 0.1,
-                box_len: 120.0,
-                at: &[3000.0],
-                crop: None,
-                camera: Some([0.0, 90.0, 200.0]),
-                slab: Some(Slab {
-                    axis: 2,
-                    min: 57.0,
-                    max: 63.0,
-                }),
-                out: "fig10.png",
-            },
-        }
-    }
-}
-
 /// Where the pictures go.
 #[derive(Clone, Debug, PartialEq)]
 enum Target {
@@ -317,18 +238,45 @@ struct Plan {
 }
 
 impl RenderArgs {
-    fn plan(&self) -> anyhow::Result<Plan> {
-        let spec = self.preset.map(Preset::spec);
-        let mut model = self.model.clone();
-        if let Some(s) = &spec {
-            model.model.get_or_insert(s.model);
-            model.dim.get_or_insert(s.dim);
-            model.phi.get_or_insert(s.phi);
-            if model.n.is_none() && model.box_len.is_none() {
-                model.box_len = Some(s.box_len);
-            }
+    /// The system to draw: the preset's, with the model flags given in its place (the flags
+    /// with defaults count as given where they differ from their defaults).
+    fn system(&self, preset: Option<&Preset>) -> SystemSpec {
+        let given = self.model.spec();
+        let Some(preset) = preset else {
+            return given;
+        };
+        let defaults = SystemSpec::default();
+        let mut spec = preset.spec();
+        spec.model = given.model.or(spec.model);
+        spec.dim = given.dim.or(spec.dim);
+        spec.phi = given.phi.or(spec.phi);
+        if given.n.is_some() || given.box_len.is_some() {
+            (spec.n, spec.box_len) = (given.n, given.box_len);
         }
-        let config = model.to_config()?;
+        if given.e != defaults.e {
+            spec.e = given.e;
+        }
+        if given.seed != defaults.seed {
+            spec.seed = given.seed;
+        }
+        if given.tc != defaults.tc {
+            spec.tc = given.tc;
+        }
+        if given.elastic_below != defaults.elastic_below {
+            spec.elastic_below = given.elastic_below;
+        }
+        if given.velocities != defaults.velocities {
+            spec.velocities = given.velocities;
+        }
+        spec
+    }
+
+    fn plan(&self) -> anyhow::Result<Plan> {
+        let preset = match &self.preset {
+            Some(name) => Some(Preset::load(name).map_err(|e| usage(format!("--preset: {e}")))?),
+            None => None,
+        };
+        let config = self.system(preset.as_ref()).to_config()?;
         let dim = config.dim;
         if self.movie.is_none()
             && let Some(flag) = self.frame_args.first_given()
@@ -342,9 +290,9 @@ impl RenderArgs {
             self.at.clone()
         } else if self.movie.is_some() {
             self.frame_args
-                .times(spec.as_ref().and_then(|s| s.at.last().copied()))?
+                .times(preset.as_ref().and_then(|p| p.pauses().last().copied()))?
         } else {
-            spec.as_ref().map(|s| s.at.to_vec()).unwrap_or_default()
+            preset.as_ref().map(Preset::pauses).unwrap_or_default()
         };
         if times.is_empty() {
             return Err(usage(
@@ -364,10 +312,11 @@ impl RenderArgs {
                 "--spacetime draws 1D systems only; this one has --dim {dim}"
             )));
         }
-        let out = match (&self.movie, &self.out, &spec) {
+        let out = match (&self.movie, &self.out, &preset) {
             (Some(movie), _, _) => movie.clone(),
             (None, Some(out), _) => out.clone(),
-            (None, None, Some(s)) => PathBuf::from(s.out),
+            (None, None, Some(p)) if times.len() == 1 => PathBuf::from(format!("{}.png", p.name)),
+            (None, None, Some(p)) => PathBuf::from(&p.name),
             (None, None, None) => {
                 return Err(usage(
                     "--out is required: a .png file for one time, or a directory",
@@ -439,9 +388,11 @@ impl RenderArgs {
         if let Some(bg) = v.background {
             view.background = bg;
         }
-        let crop = v
-            .crop
-            .or(spec.as_ref().and_then(|s| s.crop).filter(|_| dim == 2));
+        let crop = v.crop.or(preset
+            .as_ref()
+            .and_then(|p| p.crop)
+            .filter(|_| dim != 3)
+            .map(|c| c.map(|x| x as f32)));
         if let Some([x0, y0, x1, y1]) = crop {
             if dim == 3 {
                 return Err(usage(
@@ -457,9 +408,15 @@ impl RenderArgs {
             let (y0, y1) = if dim == 1 { (0.0, 1.0) } else { (y0, y1) };
             view.camera2d = Some(Camera2d::crop([x0, y0], [x1, y1]));
         }
-        let slab = v
-            .slab
-            .or(spec.as_ref().and_then(|s| s.slab).filter(|_| dim == 3));
+        let slab = v.slab.or(preset
+            .as_ref()
+            .and_then(|p| p.slab)
+            .filter(|_| dim == 3)
+            .map(|s| Slab {
+                axis: s.axis.index(),
+                min: s.min as f32,
+                max: s.max as f32,
+            }));
         if let Some(s) = slab {
             if dim != 3 {
                 return Err(usage("--slab applies to 3D systems only"));
@@ -471,7 +428,11 @@ impl RenderArgs {
                 "--yaw, --pitch and --distance set the 3D camera; in 1D and 2D use --crop",
             ));
         }
-        let preset_camera = spec.as_ref().and_then(|s| s.camera).filter(|_| dim == 3);
+        let preset_camera = preset
+            .as_ref()
+            .and_then(|p| p.camera)
+            .filter(|_| dim == 3)
+            .map(|c| c.map(|x| x as f32));
         let yaw = v.yaw.or(preset_camera.map(|c| c[0]));
         let pitch = v.pitch.or(preset_camera.map(|c| c[1]));
         let distance = v.distance.or(preset_camera.map(|c| c[2]));

@@ -15,8 +15,14 @@
 //! stops = [100]          # the explorer also pauses at these times, before t-end
 //! color-by = "mass"      # the explorer's colouring: mass | diameter | speed | density
 //! watch = "..."          # what a student should watch: a few sentences, shown by the explorer
+//! crop = [128, 128, 384, 384]   # clump render, 2D: the part of the box drawn (x0, y0, x1, y1)
+//! camera = [0, 90, 200]         # clump render, 3D: yaw and pitch in degrees, distance
+//! slab = { axis = "z", min = 57, max = 63 }   # clump render, 3D: the slab drawn
 //! name = "fig1"          # defaults to the file name without .toml
 //! ```
+//!
+//! `clump render --preset` draws at the stops and `t-end`, into NAME.png for one time and the
+//! folder NAME otherwise.
 //!
 //! Keys left out take the command line's defaults. The built-in presets
 //! (`assets/presets/*.toml`) are compiled into the binary, so it works from any directory; any
@@ -46,6 +52,9 @@ pub const KEYS: &[&str] = &[
     "stops",
     "color-by",
     "watch",
+    "crop",
+    "camera",
+    "slab",
     "name",
 ];
 
@@ -112,6 +121,39 @@ pub struct Preset {
     pub stops: Vec<f64>,
     pub color_by: Option<PresetColor>,
     pub watch: Option<String>,
+    /// The 2D part of the box that `clump render` draws: x0, y0, x1, y1.
+    pub crop: Option<[f64; 4]>,
+    /// The 3D camera of `clump render`: yaw and pitch in degrees, distance from the centre.
+    pub camera: Option<[f64; 3]>,
+    /// The 3D slab that `clump render` draws.
+    pub slab: Option<PresetSlab>,
+}
+
+/// A slab of the box between two planes normal to an axis.
+#[derive(Clone, Copy, Debug, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PresetSlab {
+    pub axis: PresetAxis,
+    pub min: f64,
+    pub max: f64,
+}
+
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Deserialize)]
+#[serde(rename_all = "lowercase")]
+pub enum PresetAxis {
+    X,
+    Y,
+    Z,
+}
+
+impl PresetAxis {
+    pub fn index(self) -> usize {
+        match self {
+            PresetAxis::X => 0,
+            PresetAxis::Y => 1,
+            PresetAxis::Z => 2,
+        }
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -197,6 +239,7 @@ impl Preset {
         };
         preset.config().map_err(|e| invalid(e.to_string()))?;
         preset.check_times().map_err(invalid)?;
+        preset.check_view().map_err(invalid)?;
         if let Some(watch) = &preset.watch {
             check_watch(watch).map_err(invalid)?;
         }
@@ -227,6 +270,41 @@ impl Preset {
             return Err(format!(
                 "stops: {last} is not before t-end = {end}; stops are the pauses on the way"
             ));
+        }
+        Ok(())
+    }
+
+    /// The view keys are those of their dimension and describe a picture.
+    fn check_view(&self) -> Result<(), String> {
+        let finite = |v: &[f64]| v.iter().all(|x| x.is_finite());
+        if let Some(c @ [x0, y0, x1, y1]) = self.crop {
+            if self.dim == 3 {
+                return Err("crop applies to 1D and 2D; in 3D use slab and camera".into());
+            }
+            if !(finite(&c) && x0 < x1 && y0 < y1) {
+                return Err(format!(
+                    "crop = [{x0}, {y0}, {x1}, {y1}] needs finite x0 < x1 and y0 < y1"
+                ));
+            }
+        }
+        if let Some(c @ [yaw, pitch, distance]) = self.camera {
+            if self.dim != 3 {
+                return Err("camera applies to 3D systems only; in 1D and 2D use crop".into());
+            }
+            if !(finite(&c) && (-90.0..=90.0).contains(&pitch) && distance > 0.0) {
+                return Err(format!(
+                    "camera = [{yaw}, {pitch}, {distance}] needs a finite yaw, a pitch from -90 \
+                     to 90 degrees and a distance > 0"
+                ));
+            }
+        }
+        if let Some(PresetSlab { min, max, .. }) = self.slab {
+            if self.dim != 3 {
+                return Err("slab applies to 3D systems only".into());
+            }
+            if !(finite(&[min, max]) && min <= max) {
+                return Err(format!("slab: min = {min} and max = {max} need min ≤ max"));
+            }
         }
         Ok(())
     }
