@@ -37,6 +37,8 @@ pub struct WindowOptions {
     /// Stop after this many frames that showed the system.
     pub frames: Option<u64>,
     pub screenshot: Option<PathBuf>,
+    /// The size of the panels' text and controls, 1 as egui draws them; larger for a projector.
+    pub ui_scale: f32,
 }
 
 /// What a finished window run measured.
@@ -351,6 +353,7 @@ impl Gfx {
         let renderer = Renderer::new(&device, &queue, format)?;
         let egui_ctx = egui::Context::default();
         egui_ctx.set_visuals(egui::Visuals::dark());
+        egui_ctx.set_zoom_factor(options.ui_scale);
         // The panels' fill, as the surface stores it: gamma-encoded bytes (or linear for sRGB).
         let fill = egui_ctx.global_style().visuals.panel_fill;
         let channel = |c: u8| {

@@ -59,6 +59,11 @@ impl Panels {
                 self.reset(actions, self.config.clone());
             }
             ui.separator();
+            ui.toggle_value(&mut self.show_settings, "Settings")
+                .on_hover_text("the system, view and export panel (p: both panels)");
+            ui.toggle_value(&mut self.show_plots, "Plots")
+                .on_hover_text("the live plots (p: both panels)");
+            ui.separator();
             let before = self.pacing;
             ui.selectable_value(&mut self.pacing, Pacing::Log, "log t")
                 .on_hover_text("decades of t per second: each decade takes the same wall time");

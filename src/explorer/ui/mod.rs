@@ -114,6 +114,10 @@ pub struct Panels {
     export_height: u32,
     export_dir: String,
     message: Option<(String, bool)>,
+    /// Whether the side panels are shown: hidden, the scene takes the window's width (a
+    /// projector, a bigger picture).
+    show_settings: bool,
+    show_plots: bool,
     /// Where the scene and the plots were drawn in the last frame, in points.
     pub scene_rect: Option<Rect>,
     pub plots_rect: Option<Rect>,
@@ -202,6 +206,8 @@ impl Panels {
             export_height: 1080,
             export_dir: ".".into(),
             message: None,
+            show_settings: true,
+            show_plots: true,
             scene_rect: None,
             plots_rect: None,
             fps: 0.0,
@@ -370,21 +376,26 @@ impl Panels {
         egui::Panel::top("controls")
             .frame(frame)
             .show(ui, |ui| self.controls(ui, &mut actions));
-        egui::Panel::left("settings")
-            .frame(frame)
-            .resizable(false)
-            .exact_size(290.0)
-            .show(ui, |ui| {
-                egui::ScrollArea::vertical().show(ui, |ui| self.settings(ui, &mut actions));
-            });
-        egui::Panel::right("plots")
-            .frame(frame)
-            .resizable(false)
-            .exact_size(400.0)
-            .show(ui, |ui| {
-                self.plots_rect = Some(ui.max_rect());
-                self.plots(ui);
-            });
+        if self.show_settings {
+            egui::Panel::left("settings")
+                .frame(frame)
+                .resizable(false)
+                .exact_size(290.0)
+                .show(ui, |ui| {
+                    egui::ScrollArea::vertical().show(ui, |ui| self.settings(ui, &mut actions));
+                });
+        }
+        self.plots_rect = None;
+        if self.show_plots {
+            egui::Panel::right("plots")
+                .frame(frame)
+                .resizable(false)
+                .exact_size(400.0)
+                .show(ui, |ui| {
+                    self.plots_rect = Some(ui.max_rect());
+                    self.plots(ui);
+                });
+        }
         egui::CentralPanel::no_frame().show(ui, |ui| self.scene(ui, scene));
         self.follow_spacetime_view(&mut actions);
         actions
@@ -394,13 +405,19 @@ impl Panels {
         if ui.ctx().egui_wants_keyboard_input() {
             return;
         }
-        let (space, s, r) = ui.input(|i| {
+        let (space, s, r, panels) = ui.input(|i| {
             (
                 i.key_pressed(Key::Space),
                 i.key_pressed(Key::S),
                 i.key_pressed(Key::R),
+                i.key_pressed(Key::P),
             )
         });
+        if panels {
+            // Both go together, and come back together.
+            let show = !(self.show_settings || self.show_plots);
+            (self.show_settings, self.show_plots) = (show, show);
+        }
         if space {
             self.toggle_running(actions);
         }

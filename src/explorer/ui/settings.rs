@@ -221,7 +221,9 @@ impl Panels {
         egui::CollapsingHeader::new("Help")
             .default_open(false)
             .show(ui, |ui| {
-                ui.monospace("space  run / pause\ns      step by Δt\nr      reset to t = 0");
+                ui.monospace(
+                    "space  run / pause\ns      step by Δt\nr      reset to t = 0\np      hide or show the panels",
+                );
                 ui.label(
                     "Plots: E(t)/E0 and the mean mass m(t) (cluster mass for GGM) on log-log axes \
                  with the CPY power laws t^(−2d/(d+2)) and t^(2d/(d+2)) as dashed guides; \

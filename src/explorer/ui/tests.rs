@@ -92,6 +92,31 @@ fn key(key: Key) -> egui::Event {
     }
 }
 
+/// `p` hides both side panels, so that the scene takes the window's width (a projector), and
+/// brings them back.
+#[test]
+fn the_panels_hide_and_the_scene_takes_their_room() {
+    let ctx = egui::Context::default();
+    let mut p = panels();
+    pass(&ctx, &mut p, vec![]);
+    let width = |r: Option<Rect>| r.expect("a scene").width();
+    let with_panels = width(p.scene_rect);
+    assert!(p.plots_rect.is_some());
+    pass(&ctx, &mut p, vec![key(Key::P)]);
+    pass(&ctx, &mut p, vec![]);
+    assert!(p.plots_rect.is_none(), "the plots are hidden");
+    // The window is 1280 points wide; the panels took 290 + 400 and their margins.
+    assert!(
+        width(p.scene_rect) > with_panels + 650.0,
+        "{} against {with_panels}",
+        width(p.scene_rect)
+    );
+    pass(&ctx, &mut p, vec![key(Key::P)]);
+    pass(&ctx, &mut p, vec![]);
+    assert!(p.plots_rect.is_some(), "the plots are back");
+    assert!((width(p.scene_rect) - with_panels).abs() < 1.0);
+}
+
 #[test]
 fn the_keys_pause_step_and_reset() {
     let ctx = egui::Context::default();
