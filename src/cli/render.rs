@@ -2,24 +2,27 @@
 //! movie, or, in 1D, as a space-time diagram, of a system given by flags or a preset. Also the
 //! painter of the pictures that `clump run --snapshots` writes along a run.
 
+mod draw;
+mod painter;
+mod parse;
+
+use draw::{Progress, render_frames, render_movie, render_spacetime};
+pub use painter::snapshot_painter;
+pub use parse::parse_time;
+use parse::{parse_background, parse_color_by, parse_crop, parse_pair, parse_palette, parse_slab};
+
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 
 use clap::{Args, ValueEnum};
-use indicatif::{ProgressBar, ProgressStyle};
 
 use super::{ModelArgs, usage};
 use crate::render::headless::Headless;
 use crate::render::movie::{self, MovieFormat, MovieWriter};
-use crate::render::spacetime::SpacetimeDiagram;
-use crate::render::{
-    Camera2d, Camera3d, ColorBy, ColorRange, Coloring, Palette, RenderError, Slab, View,
-};
+use crate::render::{Camera2d, Camera3d, ColorBy, ColorRange, Coloring, Palette, Slab, View};
 use crate::run::preset::Preset;
-use crate::run::snapshots::{Painter, file_stem};
 use crate::run::system::SystemSpec;
-use crate::sim::{AnySimulation, Model, SimConfig, SimError};
-use crate::snapshot::Snapshot;
+use crate::sim::{Model, SimConfig};
 
 /// The largest image side accepted before asking the device; also keeps a typo like
 /// `--width 100000` from allocating gigabytes.
@@ -61,6 +64,7 @@ pub struct RenderArgs {
 
 /// A movie's frames and their rate unless given: six seconds.
 const DEFAULT_FRAMES: u32 = 60;
+
 const DEFAULT_FPS: u32 = 10;
 
 /// When a movie's frames are, unless --at gives them, and how fast they play. The defaults are
@@ -636,322 +640,6 @@ pub fn execute(args: &RenderArgs) -> anyhow::Result<()> {
     }
     progress.finish();
     Ok(())
-}
-
-fn render_frames(
-    plan: &Plan,
-    sim: &mut AnySimulation,
-    headless: &mut Headless,
-    progress: &Progress,
-) -> anyhow::Result<()> {
-    for &t in &plan.times {
-        advance(sim, t, "--at", progress)?;
-        let path = match &plan.target {
-            Target::File(file) | Target::Movie { path: file, .. } => file.clone(),
-            Target::Dir(dir) => dir.join(format!("{}.png", file_stem(t))),
-        };
-        progress.message(format!("t = {t}: drawing {}", path.display()));
-        headless.render_png(
-            &sim.snapshot(),
-            &plan.view,
-            plan.width,
-            plan.height,
-            plan.supersample,
-            &path,
-        )?;
-        progress.println(format!("wrote {}", path.display()));
-    }
-    Ok(())
-}
-
-/// Each frame goes to the movie as soon as it is drawn; none is kept.
-fn render_movie(
-    plan: &Plan,
-    sim: &mut AnySimulation,
-    headless: &mut Headless,
-    progress: &Progress,
-    mut movie: MovieWriter,
-    path: &Path,
-) -> anyhow::Result<()> {
-    let n = plan.times.len();
-    for (k, &t) in plan.times.iter().enumerate() {
-        advance(sim, t, "the frame at t =", progress)?;
-        progress.message(format!("t = {t}: drawing frame {} of {n}", k + 1));
-        let frame = headless.render_image(
-            &sim.snapshot(),
-            &plan.view,
-            plan.width,
-            plan.height,
-            plan.supersample,
-        )?;
-        movie.push(frame)?;
-    }
-    movie.finish()?;
-    progress.println(format!(
-        "wrote {}: {n} frames from t = {} to {}, their times in {}",
-        path.display(),
-        plan.times[0],
-        plan.times[n - 1],
-        movie::times_path(path).display()
-    ));
-    Ok(())
-}
-
-fn render_spacetime(
-    plan: &Plan,
-    sim: &mut AnySimulation,
-    rows: u32,
-    progress: &Progress,
-) -> anyhow::Result<()> {
-    let end = plan.times.last().copied().unwrap_or_default();
-    let mut diagram = SpacetimeDiagram::new(&plan.view, plan.width, rows as usize)?;
-    for k in 0..rows {
-        // The last row lands exactly on `end`, not on a rounded multiple of the step.
-        let t = if k + 1 == rows {
-            end
-        } else {
-            end * k as f64 / (rows - 1) as f64
-        };
-        advance(sim, t, "--at", progress)?;
-        diagram.push(&sim.snapshot())?;
-    }
-    let image = diagram.image()?;
-    let path = match &plan.target {
-        Target::File(file) | Target::Movie { path: file, .. } => file.clone(),
-        Target::Dir(dir) => dir.join("spacetime.png"),
-    };
-    image.save(&path).map_err(|source| RenderError::Png {
-        path: path.clone(),
-        source,
-    })?;
-    progress.println(format!("wrote {}", path.display()));
-    Ok(())
-}
-
-/// Runs to `t` in steps of at most a factor 1.25 in time, so that the progress message moves;
-/// extra stops do not change the dynamics (each event happens at its own time). `what` comes
-/// before the time in a refusal, e.g. the flag that gave it.
-fn advance(sim: &mut AnySimulation, t: f64, what: &str, progress: &Progress) -> anyhow::Result<()> {
-    while sim.time() < t {
-        let next = if progress.visible() {
-            (sim.time() * 1.25).max(sim.time() + 0.1).min(t)
-        } else {
-            t
-        };
-        match sim.advance_to(next) {
-            Ok(()) => {}
-            // A time past the end of the physics is asked for: the flags' fault.
-            Err(e @ SimError::FiniteSize { .. }) => {
-                return Err(usage(format!(
-                    "cannot draw {what} {t}: {e}; choose earlier times or a larger --box"
-                )));
-            }
-            Err(e) => return Err(e.into()),
-        }
-        let m = sim.measure();
-        progress.message(format!(
-            "t = {:.4e} of {t}, {} particles, {} collisions",
-            sim.time(),
-            m.n_particles,
-            m.collisions
-        ));
-    }
-    Ok(())
-}
-
-/// A spinner on a terminal; nothing otherwise.
-struct Progress(Option<ProgressBar>);
-
-impl Progress {
-    fn new(visible: bool) -> Self {
-        Self(visible.then(|| {
-            let bar = ProgressBar::new_spinner();
-            bar.set_style(
-                ProgressStyle::with_template("{elapsed_precise} {spinner} {msg}")
-                    .expect("the progress template is valid"),
-            );
-            bar.enable_steady_tick(std::time::Duration::from_millis(200));
-            bar
-        }))
-    }
-
-    fn visible(&self) -> bool {
-        self.0.is_some()
-    }
-
-    fn message(&self, text: String) {
-        if let Some(bar) = &self.0 {
-            bar.set_message(text);
-        }
-    }
-
-    /// Above the spinner on a terminal, to stderr otherwise.
-    fn println(&self, text: String) {
-        match &self.0 {
-            Some(bar) => bar.println(text),
-            None => eprintln!("{text}"),
-        }
-    }
-
-    fn finish(&self) {
-        if let Some(bar) = &self.0 {
-            bar.finish_and_clear();
-        }
-    }
-}
-
-/// Draws `clump run --snapshots` pictures in the default view: `t….png` beside each XYZ file,
-/// in 2D and 3D.
-struct SnapshotPainter {
-    /// `None` after a warning that the pictures are skipped.
-    headless: Option<Headless>,
-    view: View,
-    supersample: u32,
-}
-
-/// Pictures along a run are a by-product: the run is never lost over one.
-const SNAPSHOT_SIDE: u32 = 1024;
-
-/// The painter of a run's snapshots: none in 1D, nor where no GPU adapter opens (with a
-/// warning: only the XYZ files are written).
-pub fn snapshot_painter(config: &SimConfig) -> Option<Box<dyn Painter>> {
-    if config.dim == 1 {
-        return None;
-    }
-    match Headless::new() {
-        Ok(headless) => Some(Box::new(SnapshotPainter {
-            headless: Some(headless),
-            view: default_view(config.model),
-            supersample: default_supersample(config.dim),
-        })),
-        Err(e) => {
-            eprintln!("warning: snapshot PNGs skipped, only XYZ files written: {e}");
-            None
-        }
-    }
-}
-
-impl Painter for SnapshotPainter {
-    fn extension(&self) -> &'static str {
-        "png"
-    }
-
-    fn paint(&mut self, snapshot: &Snapshot, path: &Path) {
-        let Some(headless) = &mut self.headless else {
-            return;
-        };
-        if let Err(e) = headless.render_png(
-            snapshot,
-            &self.view,
-            SNAPSHOT_SIDE,
-            SNAPSHOT_SIDE,
-            self.supersample,
-            path,
-        ) {
-            eprintln!(
-                "warning: snapshot PNGs skipped from t = {} on, XYZ files still written: {e}",
-                snapshot.time
-            );
-            self.headless = None;
-        }
-    }
-}
-
-/// A time for `--at` and `--snapshots`: finite and ≥ 0.
-pub fn parse_time(s: &str) -> Result<f64, String> {
-    let t: f64 = s
-        .trim()
-        .parse()
-        .map_err(|_| format!("'{s}' is not a number; give times like 0,100,1e4"))?;
-    if t.is_finite() && t >= 0.0 {
-        // -0 would be a second name for t = 0 ("t00000-0").
-        Ok(t + 0.0)
-    } else {
-        Err(format!("{t} is not a time; times are finite and ≥ 0"))
-    }
-}
-
-fn parse_color_by(s: &str) -> Result<ColorBy, String> {
-    match s.to_ascii_lowercase().as_str() {
-        "mass" => Ok(ColorBy::Mass),
-        "diameter" => Ok(ColorBy::Diameter),
-        "speed" => Ok(ColorBy::Speed),
-        "density" => Ok(ColorBy::Density),
-        _ => Err("use mass, diameter, speed or density".into()),
-    }
-}
-
-fn parse_palette(s: &str) -> Result<Palette, String> {
-    match s.to_ascii_lowercase().as_str() {
-        "viridis" => Ok(Palette::Viridis),
-        "inferno" => Ok(Palette::Inferno),
-        "magma" => Ok(Palette::Magma),
-        "plasma" => Ok(Palette::Plasma),
-        "cividis" => Ok(Palette::Cividis),
-        "turbo" => Ok(Palette::Turbo),
-        _ => Err("use viridis, inferno, magma, plasma, cividis or turbo".into()),
-    }
-}
-
-fn parse_background(s: &str) -> Result<[u8; 3], String> {
-    match s.to_ascii_lowercase().as_str() {
-        "black" => return Ok([0, 0, 0]),
-        "white" => return Ok([255, 255, 255]),
-        _ => {}
-    }
-    let hex = s.strip_prefix('#').unwrap_or(s);
-    let bad = || format!("'{s}' is not a colour; give rrggbb hex like 12121a, black or white");
-    if hex.len() != 6 || !hex.is_ascii() {
-        return Err(bad());
-    }
-    let byte = |k: usize| u8::from_str_radix(&hex[2 * k..2 * k + 2], 16).map_err(|_| bad());
-    Ok([byte(0)?, byte(1)?, byte(2)?])
-}
-
-/// Comma-separated finite numbers, exactly `N` of them.
-fn parse_numbers<const N: usize>(s: &str) -> Result<[f64; N], String> {
-    let values: Vec<f64> = s
-        .split(',')
-        .map(|x| x.trim().parse::<f64>())
-        .collect::<Result<_, _>>()
-        .map_err(|_| format!("'{s}' is not {N} comma-separated numbers"))?;
-    let values: [f64; N] = values
-        .try_into()
-        .map_err(|_| format!("'{s}' is not {N} comma-separated numbers"))?;
-    if values.iter().all(|v| v.is_finite()) {
-        Ok(values)
-    } else {
-        Err(format!("'{s}' holds a number that is not finite"))
-    }
-}
-
-fn parse_pair(s: &str) -> Result<(f64, f64), String> {
-    parse_numbers::<2>(s).map(|[a, b]| (a, b))
-}
-
-fn parse_crop(s: &str) -> Result<[f32; 4], String> {
-    parse_numbers::<4>(s).map(|v| v.map(|x| x as f32))
-}
-
-fn parse_slab(s: &str) -> Result<Slab, String> {
-    let (axis, range) = s
-        .split_once(',')
-        .ok_or_else(|| format!("'{s}' is not AXIS,MIN,MAX, e.g. z,0,10"))?;
-    let axis = match axis.trim().to_ascii_lowercase().as_str() {
-        "x" | "0" => 0,
-        "y" | "1" => 1,
-        "z" | "2" => 2,
-        _ => return Err(format!("'{axis}' is not an axis; use x, y or z")),
-    };
-    let [min, max] = parse_numbers::<2>(range)?;
-    if min > max {
-        return Err(format!("{min} > {max}; give MIN before MAX"));
-    }
-    Ok(Slab {
-        axis,
-        min: min as f32,
-        max: max as f32,
-    })
 }
 
 #[cfg(test)]
