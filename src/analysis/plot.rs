@@ -6,6 +6,7 @@ use std::path::{Path, PathBuf};
 use std::sync::OnceLock;
 
 use plotters::coord::Shift;
+use plotters::coord::ranged1d::{AsRangedCoord, ValueFormatter};
 use plotters::prelude::*;
 
 use super::AnalysisError;
@@ -571,9 +572,24 @@ pub(crate) fn draw(fig: &Figure, path: &Path) -> Result<(), AnalysisError> {
         let root = BitMapBackend::with_buffer(&mut buffer, SIZE).into_drawing_area();
         root.fill(&WHITE).map_err(|e| plot_err(&e))?;
         let result = match fig.axes {
-            Axes::LogLog => draw_log(fig, &root),
-            Axes::Linear => draw_linear(fig, &root),
-            Axes::LogX => draw_log_x(fig, &root),
+            Axes::LogLog => draw_on(
+                fig,
+                &root,
+                ((fig.x.0..fig.x.1).log_scale(), true),
+                ((fig.y.0..fig.y.1).log_scale(), true),
+            ),
+            Axes::Linear => draw_on(
+                fig,
+                &root,
+                (fig.x.0..fig.x.1, false),
+                (fig.y.0..fig.y.1, false),
+            ),
+            Axes::LogX => draw_on(
+                fig,
+                &root,
+                ((fig.x.0..fig.x.1).log_scale(), true),
+                (fig.y.0..fig.y.1, false),
+            ),
         };
         result.map_err(|e| plot_err(&e))?;
         root.present().map_err(|e| plot_err(&e))?;
@@ -596,58 +612,37 @@ fn builder<'a, 'b>(
     b
 }
 
-fn draw_log(fig: &Figure, root: &DrawingArea<BitMapBackend, Shift>) -> DrawResult {
-    let mut chart = builder(fig, root).build_cartesian_2d(
-        (fig.x.0..fig.x.1).log_scale(),
-        (fig.y.0..fig.y.1).log_scale(),
-    )?;
-    chart
-        .configure_mesh()
-        .x_desc(&fig.x_label)
-        .y_desc(&fig.y_label)
-        .label_style((FONT, 20))
-        .axis_desc_style((FONT, 24))
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .x_labels(12)
-        .y_labels(12)
-        .light_line_style(WHITE.mix(0.0))
-        .bold_line_style(BLACK.mix(0.08))
-        .draw()?;
-    draw_layers(fig, &mut chart)
-}
-
-fn draw_linear(fig: &Figure, root: &DrawingArea<BitMapBackend, Shift>) -> DrawResult {
-    let mut chart = builder(fig, root).build_cartesian_2d(fig.x.0..fig.x.1, fig.y.0..fig.y.1)?;
-    chart
-        .configure_mesh()
-        .x_desc(&fig.x_label)
+/// Draws `fig` on axes `x` and `y`, each a plain or a log-scaled range; a log axis gets more
+/// labels, one per decade or so.
+fn draw_on<X, Y>(
+    fig: &Figure,
+    root: &DrawingArea<BitMapBackend, Shift>,
+    (x, x_log): (X, bool),
+    (y, y_log): (Y, bool),
+) -> DrawResult
+where
+    X: AsRangedCoord<Value = f64>,
+    Y: AsRangedCoord<Value = f64>,
+    X::CoordDescType: ValueFormatter<f64>,
+    Y::CoordDescType: ValueFormatter<f64>,
+{
+    let mut chart = builder(fig, root).build_cartesian_2d(x, y)?;
+    let mut mesh = chart.configure_mesh();
+    mesh.x_desc(&fig.x_label)
         .y_desc(&fig.y_label)
         .label_style((FONT, 20))
         .axis_desc_style((FONT, 24))
         .x_label_formatter(&|v| tick(*v))
         .y_label_formatter(&|v| tick(*v))
         .light_line_style(WHITE.mix(0.0))
-        .bold_line_style(BLACK.mix(0.08))
-        .draw()?;
-    draw_layers(fig, &mut chart)
-}
-
-fn draw_log_x(fig: &Figure, root: &DrawingArea<BitMapBackend, Shift>) -> DrawResult {
-    let mut chart =
-        builder(fig, root).build_cartesian_2d((fig.x.0..fig.x.1).log_scale(), fig.y.0..fig.y.1)?;
-    chart
-        .configure_mesh()
-        .x_desc(&fig.x_label)
-        .y_desc(&fig.y_label)
-        .label_style((FONT, 20))
-        .axis_desc_style((FONT, 24))
-        .x_label_formatter(&|v| tick(*v))
-        .y_label_formatter(&|v| tick(*v))
-        .x_labels(12)
-        .light_line_style(WHITE.mix(0.0))
-        .bold_line_style(BLACK.mix(0.08))
-        .draw()?;
+        .bold_line_style(BLACK.mix(0.08));
+    if x_log {
+        mesh.x_labels(12);
+    }
+    if y_log {
+        mesh.y_labels(12);
+    }
+    mesh.draw()?;
     draw_layers(fig, &mut chart)
 }
 
