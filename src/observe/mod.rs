@@ -92,7 +92,7 @@ pub fn log_schedule(first: f64, end: f64, per_decade: u32) -> Vec<f64> {
     let mut times = vec![0.0];
     let mut k = 0;
     loop {
-        let t = first * 10f64.powf(k as f64 / per_decade as f64);
+        let t = log_sample_time(first, per_decade, k);
         if t >= end * (1.0 - 1e-12) {
             break;
         }
@@ -101,6 +101,12 @@ pub fn log_schedule(first: f64, end: f64, per_decade: u32) -> Vec<f64> {
     }
     times.push(end);
     times
+}
+
+/// The `k`-th log-spaced sample time from `first` on (k = 0 is `first`), exactly as
+/// [`log_schedule`] lists it, for a run that meets its samples one by one (the explorer).
+pub fn log_sample_time(first: f64, per_decade: u32, k: u64) -> f64 {
+    first * 10f64.powf(k as f64 / per_decade as f64)
 }
 
 #[cfg(test)]

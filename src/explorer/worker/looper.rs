@@ -579,12 +579,11 @@ impl Looper {
     }
 }
 
-/// The time of scheduled sample `k` (see [`Session::next_sample`]), as `observe::log_schedule`
-/// computes it.
+/// The time of scheduled sample `k` (see [`Session::next_sample`]): t = 0 for k = −1, then
+/// the schedule of `clump run`.
 pub(super) fn scheduled_time(k: i64, options: &WorkerOptions) -> f64 {
-    if k < 0 {
-        0.0
-    } else {
-        options.t_first * 10f64.powf(k as f64 / options.samples_per_decade as f64)
+    match u64::try_from(k) {
+        Ok(k) => observe::log_sample_time(options.t_first, options.samples_per_decade, k),
+        Err(_) => 0.0,
     }
 }
