@@ -1,8 +1,10 @@
 //! The command line: argument types shared by the subcommands, and their validation.
 
+pub mod analyze;
 pub mod bench;
 pub mod explore;
 pub mod paper;
+pub mod progress;
 pub mod render;
 pub mod run;
 
@@ -32,30 +34,13 @@ pub enum Command {
     #[command(allow_negative_numbers = true)]
     Render(render::RenderArgs),
     /// Ensemble-average runs and measure their exponents, with tables and figures.
-    Analyze(crate::analysis::AnalyzeArgs),
+    Analyze(analyze::AnalyzeArgs),
     /// Watch a system cluster live in a window (the default without a subcommand).
     #[command(allow_negative_numbers = true)]
     Explore(explore::ExploreArgs),
     /// Reproduce a table or figure of the paper: run its ensembles, analyse them, and write
     /// OUT/TARGET.md with the figures.
     Paper(paper::PaperArgs),
-}
-
-/// `clump analyze`. Missing, malformed or mismatched runs and bad options are the user's input
-/// (exit status 2); failing to write or draw the results is not.
-pub fn analyze(args: &crate::analysis::AnalyzeArgs) -> anyhow::Result<()> {
-    use crate::analysis::AnalysisError as E;
-    match crate::analysis::run_analyze(args) {
-        Ok(_) => Ok(()),
-        Err(
-            e @ (E::Read { .. }
-            | E::BadFile { .. }
-            | E::NotARunDirectory { .. }
-            | E::SampleTimesDiffer { .. }
-            | E::Input(_)),
-        ) => Err(usage(e.to_string())),
-        Err(e @ (E::Write { .. } | E::Plot { .. })) => Err(e.into()),
-    }
 }
 
 /// The flags that define a system, shared by every command that builds one.

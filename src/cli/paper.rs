@@ -27,10 +27,12 @@ use rayon::prelude::*;
 use self::figures::draw_figure;
 use self::preset::Scale;
 use self::report::{markdown, results_table};
+use super::analyze::{AnalyzeArgs, run_analyze};
 use crate::analysis::report::Analysis;
-use crate::analysis::{AnalysisOptions, AnalyzeArgs, Ensemble, analyze, run_analyze};
+use crate::analysis::{AnalysisOptions, Ensemble, analyze};
+use crate::cli::progress::Progress;
 use crate::cli::render::snapshot_painter;
-use crate::run::{Existing, Progress, RunOptions, run_ensemble};
+use crate::run::{Existing, RunOptions, run_ensemble};
 
 #[derive(Args, Clone, Debug)]
 pub struct PaperArgs {

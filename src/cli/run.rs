@@ -6,14 +6,15 @@ use std::time::Duration;
 
 use clap::Args;
 
+use super::progress::{Progress, RunBar};
 use super::render::{parse_time, snapshot_painter};
 use super::{ClusterArgs, ModelArgs, usage};
 use crate::observe::sensitivity::search_bytes_per_particle;
 use crate::run::preset::Preset;
 use crate::run::system::{check_memory_with, size_flags};
 use crate::run::{
-    Existing, Progress, RunOptions, RunPlan, prepare_out_dir, request_stop, resume, run_ensemble,
-    run_plan_with,
+    Existing, RunOptions, RunPlan, Summary, Watch, prepare_out_dir, request_stop, resume,
+    run_ensemble, run_plan_with,
 };
 use crate::sim::{Model, SystemSize};
 
@@ -159,8 +160,10 @@ impl RunArgs {
 }
 
 pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
+    let bar = RunBar::default();
+    let show_progress = !args.quiet && std::io::stderr().is_terminal();
     let options = RunOptions {
-        show_progress: !args.quiet && std::io::stderr().is_terminal(),
+        watch: show_progress.then_some(&bar as &dyn Watch),
         checkpoint_every: Some(args.checkpoint_interval()?),
         run_index: None,
         observe_aside: true,
@@ -177,7 +180,7 @@ pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
                 "--resume takes the whole configuration from the checkpoint; drop the other run flags",
             ));
         }
-        return resume(dir, options).map(|_| ());
+        return resume(dir, options).map(|summary| note_early_stop(&summary));
     }
     let plan = args.plan()?;
     let out = args
@@ -188,7 +191,19 @@ pub fn execute(args: &RunArgs) -> anyhow::Result<()> {
         return execute_ensemble(args, &plan, &out, runs, options);
     }
     prepare_out_dir(&out, args.force)?;
-    run_plan_with(&plan, &out, options).map(|_| ())
+    run_plan_with(&plan, &out, options).map(|summary| note_early_stop(&summary))
+}
+
+/// Says why a single run ended before its t_end, if it did (the members of an ensemble say so
+/// in its progress line instead).
+fn note_early_stop(summary: &Summary) {
+    if let Some(reason) = &summary.stopped_early {
+        let t = summary.final_time;
+        eprintln!("note: stopped at t = {t:.6e}: {reason}");
+        if summary.config.snapshots.last().is_some_and(|&s| s > t) {
+            eprintln!("note: no snapshots were written after t = {t:.6e}");
+        }
+    }
 }
 
 /// `clump run ... --runs K [--run-offset J]`; `options` are those of a single run.
@@ -197,7 +212,7 @@ fn execute_ensemble(
     plan: &RunPlan,
     out: &Path,
     runs: u64,
-    options: RunOptions,
+    options: RunOptions<'_>,
 ) -> anyhow::Result<()> {
     let first = args.run_offset;
     let end = first.checked_add(runs).ok_or_else(|| {

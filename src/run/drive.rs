@@ -6,8 +6,6 @@ use std::path::Path;
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
-use indicatif::{ProgressBar, ProgressStyle};
-
 use super::checkpoint::{Progress, load_checkpoint, save_checkpoint};
 use super::plan::{RunPlan, Summary};
 use super::snapshots::{PainterMaker, SnapshotWriter};
@@ -36,6 +34,16 @@ pub fn request_stop() {
     STOP_REQUESTED.store(true, Ordering::SeqCst);
 }
 
+/// What a run tells whoever watches it as it goes (the command line draws a progress bar).
+pub trait Watch: Sync {
+    /// The run stands at stop `done` of `stops` (its samples and snapshots).
+    fn begin(&self, stops: usize, done: usize);
+    /// One more stop is behind it; at a sample, its time and the collisions so far.
+    fn stop(&self, sample: Option<(f64, u64)>);
+    /// The run is over: finished, stopped early or interrupted.
+    fn end(&self);
+}
+
 /// A run stopped by a signal, its state saved.
 #[derive(Debug, thiserror::Error)]
 #[error(
@@ -47,9 +55,10 @@ pub struct Interrupted {
 }
 
 /// How a run is driven, beyond what defines it.
-#[derive(Clone, Copy, Debug)]
-pub struct RunOptions {
-    pub show_progress: bool,
+#[derive(Clone, Copy)]
+pub struct RunOptions<'a> {
+    /// Who is told how the run goes (the command line's progress bar).
+    pub watch: Option<&'a dyn Watch>,
     pub checkpoint_every: Option<Duration>,
     /// The run's index in an ensemble, recorded in summary.json.
     pub run_index: Option<u64>,
@@ -59,12 +68,12 @@ pub struct RunOptions {
     pub painter: Option<PainterMaker>,
 }
 
-impl Default for RunOptions {
-    /// No progress bar, no checkpoints, not in an ensemble, clusters searched aside, no
+impl Default for RunOptions<'_> {
+    /// Nobody watching, no checkpoints, not in an ensemble, clusters searched aside, no
     /// pictures.
     fn default() -> Self {
         Self {
-            show_progress: false,
+            watch: None,
             checkpoint_every: None,
             run_index: None,
             observe_aside: true,
@@ -74,7 +83,11 @@ impl Default for RunOptions {
 }
 
 /// Runs `plan` into `out`, which must exist, from t = 0.
-pub fn run_plan_with(plan: &RunPlan, out: &Path, options: RunOptions) -> anyhow::Result<Summary> {
+pub fn run_plan_with(
+    plan: &RunPlan,
+    out: &Path,
+    options: RunOptions<'_>,
+) -> anyhow::Result<Summary> {
     let csv_path = out.join("timeseries.csv");
     let writer = TimeseriesWriter::create(&csv_path).map_err(|e| {
         usage(format!(
@@ -110,7 +123,7 @@ pub fn run_plan_with(plan: &RunPlan, out: &Path, options: RunOptions) -> anyhow:
 
 /// Continues the run in `dir` from its checkpoint; the time series comes out byte for byte as
 /// it would have without the interruption.
-pub fn resume(dir: &Path, options: RunOptions) -> anyhow::Result<Summary> {
+pub fn resume(dir: &Path, options: RunOptions<'_>) -> anyhow::Result<Summary> {
     let (plan, sim, progress) = load_checkpoint(dir)?;
     let options = RunOptions {
         run_index: options.run_index.or(progress.run_index),
@@ -175,7 +188,7 @@ fn drive(
     mut sim: AnySimulation,
     mut progress: Progress,
     (timeseries, clusters): (TimeseriesWriter, Option<ClustersWriter>),
-    options: RunOptions,
+    options: RunOptions<'_>,
 ) -> anyhow::Result<Summary> {
     let started = Instant::now();
     let mut last_checkpoint = Instant::now();
@@ -195,18 +208,12 @@ fn drive(
             options.painter,
         )?)
     };
-    let bar = if options.show_progress {
-        let bar = ProgressBar::new(stops.len() as u64);
-        bar.set_style(
-            ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} stops {msg}")
-                .expect("the progress template is valid")
-                .progress_chars("=> "),
-        );
-        bar.set_position(progress.next_stop as u64);
-        bar
-    } else {
-        ProgressBar::hidden()
+    let watch = |tell: &dyn Fn(&dyn Watch)| {
+        if let Some(w) = options.watch {
+            tell(w)
+        }
     };
+    watch(&|w| w.begin(stops.len(), progress.next_stop));
     let wall = |progress: &Progress| progress.wall_seconds + started.elapsed().as_secs_f64();
     let mut stopped_early = None;
     while let Some(stop) = stops.get(progress.next_stop) {
@@ -217,7 +224,7 @@ fn drive(
                     w.write(&sim.snapshot())?;
                 }
                 progress.next_stop += 1;
-                bar.inc(1);
+                watch(&|w| w.stop(None));
             }
             Ok(true) => {
                 if let (true, Some(w)) = (stop.snapshot, &mut snapshot_writer) {
@@ -241,11 +248,8 @@ fn drive(
                     );
                 }
                 progress.next_stop += 1;
-                bar.set_message(format!(
-                    "t = {t:.3e}, {} collisions",
-                    sim.counters().collisions
-                ));
-                bar.inc(1);
+                let collisions = sim.counters().collisions;
+                watch(&|w| w.stop(Some((t, collisions))));
             }
             Ok(false) => {}
             Err(e @ SimError::FiniteSize { .. }) => {
@@ -260,7 +264,7 @@ fn drive(
             }
         }
         if STOP_REQUESTED.load(Ordering::SeqCst) {
-            bar.finish_and_clear();
+            watch(&|w| w.end());
             outputs.settle(&mut observer, &mut progress)?;
             let saved = Progress {
                 wall_seconds: wall(&progress),
@@ -299,17 +303,7 @@ fn drive(
         }
     }
     outputs.settle(&mut observer, &mut progress)?;
-    bar.finish_and_clear();
-    // Members of an ensemble say so in the ensemble's progress line instead.
-    if let (Some(reason), None) = (&stopped_early, options.run_index) {
-        eprintln!("note: stopped at t = {:.6e}: {reason}", sim.time());
-        if plan.snapshots.last().is_some_and(|&t| t > sim.time()) {
-            eprintln!(
-                "note: no snapshots were written after t = {:.6e}",
-                sim.time()
-            );
-        }
-    }
+    watch(&|w| w.end());
     let summary = Ending::new(&sim, &observer, wall(&progress), stopped_early);
     write_summary(plan, out, summary, options)
 }
@@ -378,7 +372,7 @@ fn write_summary(
     plan: &RunPlan,
     out: &Path,
     ending: Ending,
-    options: RunOptions,
+    options: RunOptions<'_>,
 ) -> anyhow::Result<Summary> {
     let Ending {
         sim,

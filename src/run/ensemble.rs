@@ -8,12 +8,10 @@
 //! are the cheapest parallelism there is. Afterwards `DIR/ensemble.csv` averages the runs of
 //! this invocation.
 
-use std::io::IsTerminal;
 use std::ops::Range;
 use std::path::{Path, PathBuf};
 
 use anyhow::Context;
-use indicatif::{ProgressBar, ProgressStyle};
 use rayon::prelude::*;
 
 use super::drive::{INTERRUPTED, RunOptions, run_plan_with};
@@ -51,73 +49,13 @@ pub enum Existing {
     Reuse,
 }
 
-/// Progress of many runs: a bar on a terminal, otherwise one line per finished run on stderr.
-pub struct Progress {
-    bar: Option<ProgressBar>,
-    lines: bool,
-}
-
-impl Progress {
-    pub fn new(total_runs: u64, quiet: bool) -> Self {
-        if quiet {
-            return Self {
-                bar: None,
-                lines: false,
-            };
-        }
-        if std::io::stderr().is_terminal() {
-            let bar = ProgressBar::new(total_runs);
-            bar.set_style(
-                ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} runs {msg}")
-                    .expect("the progress template is valid")
-                    .progress_chars("=> "),
-            );
-            Self {
-                bar: Some(bar),
-                lines: false,
-            }
-        } else {
-            Self {
-                bar: None,
-                lines: true,
-            }
-        }
-    }
-
-    fn report(&self, line: String) {
-        if let Some(bar) = &self.bar {
-            bar.set_message(line);
-            bar.inc(1);
-        } else if self.lines {
-            eprintln!("{line}");
-        }
-    }
-
-    fn finished(&self, dir: &Path, summary: &Summary) {
-        let stop = if summary.stopped_early.is_some() {
-            " (finite-size limit)"
-        } else {
-            ""
-        };
-        self.report(format!(
-            "{}: seed {}, t = {:.4e}{stop}, {} collisions, {:.1} s",
-            dir.display(),
-            summary.seed,
-            summary.final_time,
-            summary.collisions,
-            summary.wall_seconds
-        ));
-    }
-
-    fn reused(&self, dir: &Path) {
-        self.report(format!("{}: already done, kept", dir.display()));
-    }
-
-    pub fn finish(&self) {
-        if let Some(bar) = &self.bar {
-            bar.finish_and_clear();
-        }
-    }
+/// What an ensemble tells whoever watches it as its members end (the command line draws a
+/// progress bar or prints a line per run).
+pub trait MemberWatch: Sync {
+    /// Member `dir` ran to its end (or stopped early, as `summary` says).
+    fn finished(&self, dir: &Path, summary: &Summary);
+    /// Member `dir` was a finished run of the same plan, kept.
+    fn reused(&self, dir: &Path);
 }
 
 /// Runs the members `indices` of the ensemble of `plan` into `dir` in parallel, then writes
@@ -129,8 +67,8 @@ pub fn run_ensemble(
     dir: &Path,
     indices: Range<u64>,
     existing: Existing,
-    options: RunOptions,
-    progress: &Progress,
+    options: RunOptions<'_>,
+    progress: &dyn MemberWatch,
 ) -> anyhow::Result<Ensemble> {
     if indices.is_empty() {
         return Err(usage("--runs must be at least 1"));
@@ -160,7 +98,7 @@ pub fn run_ensemble(
                 return Ok(());
             }
             let options = RunOptions {
-                show_progress: false,
+                watch: None,
                 run_index: Some(*index),
                 observe_aside,
                 ..options

@@ -18,9 +18,10 @@ use anyhow::Context;
 
 use super::PaperArgs;
 use super::preset::{BUILTIN, Scale, Target};
+use crate::cli::progress::Progress;
 use crate::cli::render::snapshot_painter;
 use crate::cli::usage;
-use crate::run::{Existing, Progress, RunOptions, run_dir, run_ensemble};
+use crate::run::{Existing, RunOptions, run_dir, run_ensemble};
 
 /// The output directory of `clump paper` (`--out`, by default `out/paper-SCALE`).
 pub fn out_dir(args: &PaperArgs) -> PathBuf {

@@ -110,7 +110,7 @@ pub enum Pause {
     Asked,
     /// The pause-at time, reached.
     At(f64),
-    /// The finite-size rule ([`limits`]): the run may go on, past what the box can say.
+    /// The finite-size rule ([`limits`](crate::explorer::limits)): the run may go on, past what the box can say.
     FiniteSize(FiniteSize),
 }
 
@@ -150,7 +150,7 @@ pub enum Report {
     Sample { run: u64, row: Row, scheduled: bool },
     /// The run cannot go on, with the reason.
     Stopped { run: u64, reason: String },
-    /// The run reached its finite-size limit ([`limits`]); it comes once a run, before the
+    /// The run reached its finite-size limit ([`limits`](crate::explorer::limits)); it comes once a run, before the
     /// pause or stop it causes.
     FiniteSize { run: u64, reached: FiniteSize },
     /// A row of the space-time diagram of a 1D system, drawn at time `time`, `index · dt`
