@@ -16,7 +16,7 @@ fn main() -> ExitCode {
         Some(Command::Run(args)) => run::execute(args).map(|_| ()),
         Some(Command::Bench(args)) => bench::execute(args),
         Some(Command::Render(args)) => render::execute(args),
-        Some(Command::Analyze(args)) => analyze(args),
+        Some(Command::Analyze(args)) => analyze::execute(args),
         Some(Command::Paper(args)) => paper::execute(args),
         Some(Command::Explore(args)) => explore::execute(args),
         // With no subcommand clump opens the explorer on its default system.

@@ -11,9 +11,9 @@ use std::path::{Path, PathBuf};
 use clap::Parser;
 use clump::analysis::ensemble::find_runs;
 use clump::analysis::{
-    AnalysisError, AnalysisOptions, AnalyzeArgs, Ensemble, Interval, RangeSelect, analyze,
-    run_analyze, write_ensemble,
+    AnalysisError, AnalysisOptions, Ensemble, Interval, RangeSelect, analyze, write_ensemble,
 };
+use clump::cli::analyze::{AnalyzeArgs, run_analyze};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;
 use rand_pcg::Pcg64Mcg;

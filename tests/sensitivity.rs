@@ -8,7 +8,7 @@ use std::path::Path;
 use std::process::Stdio;
 use std::time::Duration;
 
-use clump::analysis::{AnalyzeArgs, run_analyze};
+use clump::cli::analyze::{AnalyzeArgs, run_analyze};
 use common::{LONG_GGM, clump, command, scratch_dir, signal_once_written, stderr};
 use rand::{RngExt, SeedableRng};
 use rand_distr::StandardNormal;

@@ -3,8 +3,8 @@
 //! The pipeline follows the paper (Huse's method): average the runs first
 //! ([`ensemble`]), then differentiate the ensemble mean on a sliding window in ln t, fit the
 //! instantaneous exponents linearly in E and 1/m and extrapolate ([`exponents`]), and finally
-//! write CSV, JSON and PNG files ([`cli`], [`plot`]).
-pub mod cli;
+//! draw the figures ([`plot`]). `clump analyze` (in the command line) writes them with CSV and
+//! JSON files.
 pub mod ensemble;
 pub mod exponents;
 pub mod fit;
@@ -18,7 +18,6 @@ pub mod sensitivity;
 
 use std::path::PathBuf;
 
-pub use cli::{AnalyzeArgs, run_analyze};
 pub use ensemble::{Ensemble, write_ensemble};
 pub use exponents::analyze;
 pub use options::{AnalysisOptions, Interval, RangeSelect};

@@ -2,16 +2,16 @@
 use std::fs;
 use std::path::{Path, PathBuf};
 
-use super::AnalysisError;
-use super::ensemble::{Ensemble, create_dir, find_runs, write_csv};
-use super::exponents::analyze;
-use super::options::{
+use crate::analysis::AnalysisError;
+use crate::analysis::ensemble::{Ensemble, create_dir, find_runs, write_csv};
+use crate::analysis::exponents::analyze;
+use crate::analysis::options::{
     AnalysisOptions, DEFAULT_FIT_SPAN, DEFAULT_MIN_PARTICLES, DEFAULT_PLATEAU_BAND, DEFAULT_WINDOW,
     Interval, RangeSelect,
 };
-use super::plot::write_plots;
-use super::report::{Analysis, ExponentReport};
-use super::sensitivity::{cluster_sensitivity, write_sensitivity_csv};
+use crate::analysis::plot::write_plots;
+use crate::analysis::report::{Analysis, ExponentReport};
+use crate::analysis::sensitivity::{cluster_sensitivity, write_sensitivity_csv};
 
 /// Options of `clump analyze`.
 #[derive(Debug, Clone, clap::Args)]
@@ -153,7 +153,7 @@ pub fn run_analyze(args: &AnalyzeArgs) -> Result<ExponentReport, AnalysisError> 
 }
 
 fn print_summary(r: &ExponentReport, out: &Path) {
-    let range = |f: &super::report::FitRange| {
+    let range = |f: &crate::analysis::report::FitRange| {
         format!(
             "{} {} = {:.3e}..{:.3e}, t = {:.3e}..{:.3e}, {} samples",
             f.selection, f.variable, f.min, f.max, f.t_min, f.t_max, f.points
@@ -230,7 +230,7 @@ fn print_plateaus(r: &ExponentReport) {
                value: Option<f64>,
                err: Option<f64>,
                sys: Option<f64>,
-               range: &Option<super::ics::PlateauRange>,
+               range: &Option<crate::analysis::ics::PlateauRange>,
                missing: &Option<String>| {
         match (value, range) {
             (Some(v), Some(p)) => println!(
@@ -366,4 +366,21 @@ fn write_fits(a: &Analysis, path: &Path) -> Result<(), AnalysisError> {
         })
         .collect();
     write_csv(path, &header, &rows)
+}
+
+/// `clump analyze`. Missing, malformed or mismatched runs and bad options are the user's input
+/// (exit status 2); failing to write or draw the results is not.
+pub fn execute(args: &AnalyzeArgs) -> anyhow::Result<()> {
+    use crate::analysis::AnalysisError as E;
+    match run_analyze(args) {
+        Ok(_) => Ok(()),
+        Err(
+            e @ (E::Read { .. }
+            | E::BadFile { .. }
+            | E::NotARunDirectory { .. }
+            | E::SampleTimesDiffer { .. }
+            | E::Input(_)),
+        ) => Err(super::usage(e.to_string())),
+        Err(e @ (E::Write { .. } | E::Plot { .. })) => Err(e.into()),
+    }
 }

@@ -105,12 +105,7 @@ pub(super) fn render_spacetime(
 /// Runs to `t` in steps of at most a factor 1.25 in time, so that the progress message moves;
 /// extra stops do not change the dynamics (each event happens at its own time). `what` comes
 /// before the time in a refusal, e.g. the flag that gave it.
-fn advance(
-    sim: &mut AnySimulation,
-    t: f64,
-    what: &str,
-    progress: &Progress,
-) -> anyhow::Result<()> {
+fn advance(sim: &mut AnySimulation, t: f64, what: &str, progress: &Progress) -> anyhow::Result<()> {
     while sim.time() < t {
         let next = if progress.visible() {
             (sim.time() * 1.25).max(sim.time() + 0.1).min(t)
