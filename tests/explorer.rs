@@ -967,6 +967,58 @@ fn coloured(image: &image::RgbaImage, rect: [u32; 4]) -> usize {
     n
 }
 
+/// `--record`, as the Record button does: a GIF of the scene at 640 × 640 with a frame for each
+/// new picture, its times in order in OUT.times.csv, the system visibly moving between frames.
+#[test]
+fn the_window_records_the_scene_as_a_movie() {
+    if !can_open_a_window("the explorer's recording test") {
+        return;
+    }
+    let dir = scratch_dir("explore-record");
+    let movie = dir.join("gas.gif");
+    let out = explore_under_xvfb(
+        &[
+            "--preset",
+            "clustering",
+            "--frames",
+            "30",
+            "--record",
+            movie.to_str().unwrap(),
+        ],
+        &private_dir("explore-record-xdg"),
+    );
+    let stderr = String::from_utf8_lossy(&out.stderr);
+    assert!(out.status.success(), "{stderr}");
+    assert!(stderr.contains("recorded"), "{stderr}");
+    use image::AnimationDecoder;
+    let file = std::io::BufReader::new(std::fs::File::open(&movie).unwrap());
+    let frames: Vec<image::RgbaImage> = image::codecs::gif::GifDecoder::new(file)
+        .unwrap()
+        .into_frames()
+        .map(|f| f.unwrap().into_buffer())
+        .collect();
+    assert!(frames.len() >= 2, "{} frames", frames.len());
+    assert!(frames.iter().all(|f| f.dimensions() == (640, 640)));
+    let mut name = movie.as_os_str().to_owned();
+    name.push(".times.csv");
+    let times: Vec<f64> = std::fs::read_to_string(&name)
+        .unwrap()
+        .lines()
+        .skip(1)
+        .map(|l| l.split(',').nth(1).unwrap().parse().unwrap())
+        .collect();
+    assert_eq!(times.len(), frames.len());
+    assert!(times.windows(2).all(|w| w[0] < w[1]), "{times:?}");
+    let first = frames.first().unwrap();
+    let last = frames.last().unwrap();
+    let changed = first
+        .pixels()
+        .zip(last.pixels())
+        .filter(|(a, b)| a != b)
+        .count();
+    assert!(changed > 640 * 640 / 50, "{changed} pixels changed");
+}
+
 #[test]
 fn the_window_shows_1d_and_3d_systems() {
     if !can_open_a_window("the explorer's 1D and 3D window test") {

@@ -8,6 +8,7 @@ use clap::Args;
 use super::{ModelArgs, usage};
 use crate::explorer::worker::Speed;
 use crate::explorer::{self, DEFAULT_DECADES, DEFAULT_PRESET, WindowOptions};
+use crate::render::movie::{self, MovieFormat};
 use crate::run::preset::Preset;
 use crate::run::system::SystemSpec;
 
@@ -37,6 +38,11 @@ pub struct ExploreArgs {
     /// With --frames: save the last frame, panels included, as this PNG
     #[arg(long, requires = "frames")]
     pub screenshot: Option<PathBuf>,
+    /// Record the scene into this movie from the first frame until the window closes: OUT.gif
+    /// or OUT.mp4 (needs ffmpeg), 640 × 640 pixels, a frame per new picture (at most 20 a
+    /// second), each stamped with its time; as the Record button does
+    #[arg(long, value_name = "OUT")]
+    pub record: Option<PathBuf>,
     /// Size of the panels' text and controls: 1 as drawn, larger for a projector or a lecture
     /// hall (1.5 to 2); with `p` hiding the panels the scene takes the whole window
     #[arg(long, default_value_t = 1.0)]
@@ -144,6 +150,24 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
     if args.frames == Some(0) {
         return Err(usage("--frames 0: give at least one frame"));
     }
+    if let Some(path) = &args.record {
+        match MovieFormat::from_path(path) {
+            None => {
+                return Err(usage(format!(
+                    "--record {}: a recording is OUT.gif or OUT.mp4",
+                    path.display()
+                )));
+            }
+            Some(MovieFormat::Mp4) if !movie::ffmpeg_available() => {
+                return Err(usage(format!(
+                    "--record {}: an MP4 needs ffmpeg with libx264; install the Debian package \
+                     ffmpeg, or record a .gif",
+                    path.display()
+                )));
+            }
+            Some(_) => {}
+        }
+    }
     if !(0.5..=4.0).contains(&args.ui_scale) {
         return Err(usage(format!(
             "--ui-scale {} must lie between 0.5 and 4",
@@ -160,6 +184,7 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
         size: args.window,
         frames: args.frames,
         screenshot: args.screenshot.clone(),
+        record: args.record.clone(),
         ui_scale: args.ui_scale,
     };
     let outcome = explorer::open(&preset, speed, window)?;
@@ -192,5 +217,14 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
             rect(outcome.plots_rect)
         );
     }
-    Ok(())
+    match outcome.recorded {
+        Some(Ok((path, frames))) => {
+            eprintln!("recorded {frames} frames into {}", path.display());
+            Ok(())
+        }
+        Some(Err(why)) if args.record.is_some() => {
+            anyhow::bail!("the recording was not written: {why}")
+        }
+        _ => Ok(()),
+    }
 }

@@ -21,10 +21,11 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::window::{Window, WindowId};
 
 use super::capture::{
-    EXPORT_FORMAT, export_png, finish_readback, offscreen_texture, record_readback,
+    EXPORT_FORMAT, export_png, finish_readback, offscreen_texture, record_readback, render_image,
 };
 use super::ui::{Action, Panels, SceneImage};
 use super::worker::{RunState, Worker};
+use crate::render::movie::{MovieFormat, MovieWriter};
 use crate::render::{ColorScale, RenderError, Renderer, texture_2d};
 
 /// Frame rate cap of the interactive window: more would only take CPU from the simulation.
@@ -37,6 +38,9 @@ pub struct WindowOptions {
     /// Stop after this many frames that showed the system.
     pub frames: Option<u64>,
     pub screenshot: Option<PathBuf>,
+    /// Record the scene from the first frame on into this movie (GIF or MP4), finished when the
+    /// window closes.
+    pub record: Option<PathBuf>,
     /// The size of the panels' text and controls, 1 as egui draws them; larger for a projector.
     pub ui_scale: f32,
 }
@@ -57,6 +61,8 @@ pub struct Outcome {
     /// stopped, with the reason.
     pub time: f64,
     pub state: Option<String>,
+    /// How the last recording ended: its file and frames, or why it was not written.
+    pub recorded: Option<Result<(PathBuf, usize), String>>,
 }
 
 /// Opens the window and runs until it is closed (or the frames asked for are done).
@@ -76,6 +82,8 @@ pub fn run(
         counting_since: None,
         last_frame: Instant::now(),
         outcome: None,
+        recording: None,
+        recorded: None,
     };
     event_loop.run_app(&mut app)?;
     if let Some(error) = app.error {
@@ -124,7 +132,23 @@ struct App {
     counting_since: Option<Instant>,
     last_frame: Instant,
     outcome: Option<Outcome>,
+    recording: Option<Recording>,
+    recorded: Option<Result<(PathBuf, usize), String>>,
 }
+
+/// The movie being recorded from the window: the scene drawn offscreen at its own size, one
+/// frame per new simulation frame at most [`RECORD_FPS`] times a wall second, so that it plays
+/// back at the pace it was watched.
+struct Recording {
+    movie: MovieWriter,
+    path: PathBuf,
+    size: [u32; 2],
+    /// The simulated time and wall time of the last frame taken.
+    last: Option<(f64, Instant)>,
+}
+
+/// Frames per second of a recording, taken and played.
+const RECORD_FPS: u32 = 20;
 
 impl ApplicationHandler for App {
     fn resumed(&mut self, event_loop: &ActiveEventLoop) {
@@ -186,7 +210,90 @@ impl ApplicationHandler for App {
 }
 
 impl App {
+    /// Starts a movie of the scene at `size` pixels into `path` (GIF or MP4 by its extension).
+    fn start_recording(&mut self, path: PathBuf, size: [u32; 2]) {
+        let Some(format) = MovieFormat::from_path(&path) else {
+            self.panels.recording_ended(Err(format!(
+                "{}: a recording is a .gif or an .mp4",
+                path.display()
+            )));
+            return;
+        };
+        match MovieWriter::create(
+            &path,
+            format,
+            size,
+            RECORD_FPS,
+            &self.panels.export_view(),
+            &[],
+        ) {
+            Ok(movie) => {
+                self.recording = Some(Recording {
+                    movie,
+                    path,
+                    size,
+                    last: None,
+                });
+                self.panels.recording_started();
+            }
+            Err(e) => {
+                self.recorded = Some(Err(e.to_string()));
+                self.panels.recording_ended(Err(e.to_string()));
+            }
+        }
+    }
+
+    /// Takes the scene into the recording if a new frame came and a frame's time has passed.
+    fn record_frame(&mut self) {
+        let (Some(recording), Some(gfx), Some(frame)) =
+            (&mut self.recording, &mut self.gfx, self.panels.frame())
+        else {
+            return;
+        };
+        let t = frame.snapshot.time;
+        let interval = Duration::from_secs(1) / RECORD_FPS;
+        if recording
+            .last
+            .is_some_and(|(last, at)| last == t || at.elapsed() < interval)
+        {
+            return;
+        }
+        let taken = gfx
+            .capture(&self.panels, recording.size)
+            .and_then(|image| recording.movie.push_at(image, t).map_err(|e| e.to_string()));
+        match taken {
+            Ok(()) => recording.last = Some((t, Instant::now())),
+            Err(e) => {
+                // The movie so far is dropped with its writer: a recording is whole or absent.
+                self.recording = None;
+                self.recorded = Some(Err(e.clone()));
+                self.panels.recording_ended(Err(e));
+            }
+        }
+    }
+
+    /// Completes the recording, if one runs, and says where it went.
+    fn stop_recording(&mut self) {
+        if let Some(recording) = self.recording.take() {
+            let frames = recording.movie.frames();
+            let result = if frames < 2 {
+                Err(format!(
+                    "a recording of {frames} frame(s) is no movie; it was not written"
+                ))
+            } else {
+                recording
+                    .movie
+                    .finish()
+                    .map(|()| recording.path)
+                    .map_err(|e| e.to_string())
+            };
+            self.recorded = Some(result.clone().map(|path| (path, frames)));
+            self.panels.recording_ended(result);
+        }
+    }
+
     fn close(&mut self, event_loop: &ActiveEventLoop) {
+        self.stop_recording();
         if let Some(gfx) = &self.gfx {
             // Hide first: the simulation thread may take a moment to notice and finish.
             gfx.window.set_visible(false);
@@ -221,6 +328,7 @@ impl App {
             collision_rate: frame.map_or(0.0, |f| f.collision_rate),
             time: frame.map_or(0.0, |f| f.measurements.time),
             state: self.panels.state_text(),
+            recorded: self.recorded.clone(),
         }
     }
 
@@ -268,6 +376,8 @@ impl App {
             None
         };
         let actions = gfx.draw(&mut self.panels, scale, screenshot.as_deref())?;
+        // Recordings start and stop after the other actions, which borrow the window's device.
+        let mut recording = Vec::new();
         for action in actions {
             match action {
                 Action::Send(command) => {
@@ -281,9 +391,22 @@ impl App {
                     let result = gfx.export_png(&self.panels, &path, width, height);
                     self.panels.report_export(result.map(|()| path));
                 }
+                other => recording.push(other),
+            }
+        }
+        for action in recording {
+            match action {
+                Action::StartRecording { path, size } => self.start_recording(path, size),
+                Action::StopRecording => self.stop_recording(),
+                _ => {}
             }
         }
         if shown {
+            if let Some(path) = self.options.record.take() {
+                let size = self.panels.movie_size();
+                self.start_recording(path, size);
+            }
+            self.record_frame();
             if self.counting_since.is_none() {
                 self.counting_since = Some(Instant::now());
             }
@@ -623,6 +746,23 @@ impl Gfx {
         self.egui_renderer.render(&mut egui_pass, jobs, screen);
     }
 
+    /// The current snapshot at `size` with a colour bar, drawn with the window's own device,
+    /// read back: a frame of a recording.
+    fn capture(&mut self, panels: &Panels, size: [u32; 2]) -> Result<image::RgbaImage, String> {
+        let Some(frame) = panels.frame() else {
+            return Err("nothing to record yet".into());
+        };
+        let renderer = export_renderer(&mut self.export_renderer, &self.device, &self.queue)?;
+        render_image(
+            &self.device,
+            &self.queue,
+            renderer,
+            &frame.snapshot,
+            &panels.export_view(),
+            size,
+        )
+    }
+
     /// The current snapshot at `width` x `height` with a colour bar, as a PNG, with the window's
     /// own device and a renderer of the export's format.
     fn export_png(
@@ -635,13 +775,7 @@ impl Gfx {
         let Some(frame) = panels.frame() else {
             return Err("nothing to export yet".into());
         };
-        let renderer = match &mut self.export_renderer {
-            Some(r) => r,
-            None => self.export_renderer.insert(
-                Renderer::new(&self.device, &self.queue, EXPORT_FORMAT)
-                    .map_err(|e| e.to_string())?,
-            ),
-        };
+        let renderer = export_renderer(&mut self.export_renderer, &self.device, &self.queue)?;
         export_png(
             &self.device,
             &self.queue,
@@ -652,4 +786,16 @@ impl Gfx {
             [width, height],
         )
     }
+}
+
+/// The renderer of exported pictures and recordings in `slot`, made at the first use.
+fn export_renderer<'a>(
+    slot: &'a mut Option<Renderer>,
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+) -> Result<&'a mut Renderer, String> {
+    if slot.is_none() {
+        *slot = Some(Renderer::new(device, queue, EXPORT_FORMAT).map_err(|e| e.to_string())?);
+    }
+    Ok(slot.as_mut().expect("the renderer was made above"))
 }

@@ -21,8 +21,24 @@ pub fn export_png(
     snapshot: &Snapshot,
     view: &View,
     path: &Path,
-    [width, height]: [u32; 2],
+    size: [u32; 2],
 ) -> Result<(), String> {
+    render_image(device, queue, renderer, snapshot, view, size)?
+        .save(path)
+        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+}
+
+/// Draws `snapshot` as `view` says at `size` pixels with `renderer` (made for
+/// [`EXPORT_FORMAT`] on `device`) and reads the picture back: an exported PNG or a frame of a
+/// recording.
+pub fn render_image(
+    device: &wgpu::Device,
+    queue: &wgpu::Queue,
+    renderer: &mut Renderer,
+    snapshot: &Snapshot,
+    view: &View,
+    [width, height]: [u32; 2],
+) -> Result<RgbaImage, String> {
     let max = device.limits().max_texture_dimension_2d;
     if width == 0 || height == 0 || width > max || height > max {
         return Err(format!(
@@ -42,10 +58,7 @@ pub fn export_png(
         .map_err(|e| e.to_string())?;
     let buffer = record_readback(device, &mut encoder, &texture);
     queue.submit([encoder.finish()]);
-    let image = finish_readback(device, &buffer, &texture)?;
-    image
-        .save(path)
-        .map_err(|e| format!("cannot write {}: {e}", path.display()))
+    finish_readback(device, &buffer, &texture)
 }
 
 /// A texture that can be drawn into, copied into and copied out.

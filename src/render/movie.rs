@@ -72,23 +72,25 @@ pub fn times_path(movie: &Path) -> PathBuf {
 /// The stamp of each time, `t = 1.00e3`: three significant digits, or as many more as it takes
 /// to tell every frame from the next (finely spaced frames late in a run).
 pub fn time_labels(times: &[f64]) -> Vec<String> {
-    let label = |t: f64, decimals: usize| {
-        if t == 0.0 {
-            "t = 0".to_string()
-        } else {
-            format!("t = {t:.decimals$e}")
-        }
-    };
     let labels = |decimals| {
         times
             .iter()
-            .map(|&t| label(t, decimals))
+            .map(|&t| time_label(t, decimals))
             .collect::<Vec<_>>()
     };
     (2..=16)
         .map(labels)
         .find(|l| l.windows(2).all(|w| w[0] != w[1]))
         .unwrap_or_else(|| labels(16))
+}
+
+/// `t = 1.00e3` with `decimals` digits after the point.
+fn time_label(t: f64, decimals: usize) -> String {
+    if t == 0.0 {
+        "t = 0".to_string()
+    } else {
+        format!("t = {t:.decimals$e}")
+    }
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -196,6 +198,31 @@ impl MovieWriter {
             sink: Some(sink),
             finished: false,
         })
+    }
+
+    /// Adds a frame of a movie whose times come with its frames (made with no times, as the
+    /// explorer's recording is): stamped with three significant digits of `t`, or as many more
+    /// as tell it from the frame before.
+    pub fn push_at(&mut self, frame: RgbaImage, t: f64) -> Result<(), MovieError> {
+        let previous = self.times.last().copied();
+        let label = (2..=16)
+            .find(|&decimals| {
+                previous.is_none_or(|p| time_label(p, decimals) != time_label(t, decimals))
+            })
+            .map_or_else(|| time_label(t, 16), |decimals| time_label(t, decimals));
+        self.times.push(t);
+        self.labels.push(label);
+        let pushed = self.push(frame);
+        if pushed.is_err() {
+            self.times.pop();
+            self.labels.pop();
+        }
+        pushed
+    }
+
+    /// The frames encoded so far.
+    pub fn frames(&self) -> usize {
+        self.frames
     }
 
     /// Stamps the next frame with its time and encodes it.
@@ -546,6 +573,34 @@ mod tests {
             time_labels(&[1000.0, 1000.5]),
             ["t = 1.0000e3", "t = 1.0005e3"]
         );
+    }
+
+    /// A recording's frames bring their times: each is listed, and stamps that would read
+    /// alike get more digits.
+    #[test]
+    fn a_recording_lists_the_times_its_frames_came_with() {
+        let dir = std::env::temp_dir().join(format!("clump-recording-test-{}", std::process::id()));
+        std::fs::create_dir_all(&dir).unwrap();
+        let path = dir.join("r.gif");
+        let mut movie =
+            MovieWriter::create(&path, MovieFormat::Gif, [32, 16], 20, &View::default(), &[])
+                .unwrap();
+        for t in [0.5, 1000.0, 1000.4] {
+            movie.push_at(RgbaImage::new(32, 16), t).unwrap();
+        }
+        assert_eq!(movie.labels, ["t = 5.00e-1", "t = 1.00e3", "t = 1.0004e3"]);
+        let wrong = movie.push_at(RgbaImage::new(8, 8), 2000.0);
+        assert!(
+            matches!(wrong, Err(MovieError::FrameSize { .. })),
+            "{wrong:?}"
+        );
+        assert_eq!(movie.frames(), 3);
+        movie.finish().unwrap();
+        assert_eq!(
+            std::fs::read_to_string(dir.join("r.gif.times.csv")).unwrap(),
+            "frame,time\n0,0.5\n1,1000\n2,1000.4\n"
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 
     #[test]

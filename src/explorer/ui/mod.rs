@@ -69,6 +69,12 @@ pub enum Action {
         width: u32,
         height: u32,
     },
+    /// Record the scene at `size` pixels into a movie (GIF or MP4 by the extension).
+    StartRecording {
+        path: PathBuf,
+        size: [u32; 2],
+    },
+    StopRecording,
 }
 
 /// Everything the user sees and edits.
@@ -113,6 +119,11 @@ pub struct Panels {
     export_width: u32,
     export_height: u32,
     export_dir: String,
+    /// The recording's size and format, and whether one is running.
+    movie_width: u32,
+    movie_height: u32,
+    movie_mp4: bool,
+    recording: bool,
     message: Option<(String, bool)>,
     /// Whether the side panels are shown: hidden, the scene takes the window's width (a
     /// projector, a bigger picture).
@@ -205,6 +216,10 @@ impl Panels {
             export_width: 1920,
             export_height: 1080,
             export_dir: ".".into(),
+            movie_width: 640,
+            movie_height: 640,
+            movie_mp4: false,
+            recording: false,
             message: None,
             show_settings: true,
             show_plots: true,
@@ -358,6 +373,29 @@ impl Panels {
     /// Tells the panels how an export went.
     pub fn report_error(&mut self, message: String) {
         self.message = Some((message, true));
+    }
+
+    /// The size of a recording's frames.
+    pub fn movie_size(&self) -> [u32; 2] {
+        [self.movie_width, self.movie_height]
+    }
+
+    pub fn recording_started(&mut self) {
+        self.recording = true;
+        self.message = Some(("recording…".into(), false));
+    }
+
+    /// A recording ended: written to its path, or not, and why.
+    pub fn recording_ended(&mut self, result: Result<PathBuf, String>) {
+        self.recording = false;
+        self.report_export(result);
+    }
+
+    /// Where the next recording goes: the export folder, named after the preset and the time.
+    fn movie_path(&self) -> PathBuf {
+        let t = self.frame.as_ref().map_or(0.0, |f| f.snapshot.time);
+        let extension = if self.movie_mp4 { "mp4" } else { "gif" };
+        PathBuf::from(&self.export_dir).join(format!("clump-{}-t{t:.4}.{extension}", self.title))
     }
 
     pub fn report_export(&mut self, result: Result<PathBuf, String>) {

@@ -186,6 +186,38 @@ impl Panels {
             }
         });
         ui.horizontal(|ui| {
+            ui.add_enabled_ui(!self.recording, |ui| {
+                ui.add(egui::DragValue::new(&mut self.movie_width).range(16..=4096));
+                ui.label("×");
+                ui.add(egui::DragValue::new(&mut self.movie_height).range(16..=4096));
+                ui.selectable_value(&mut self.movie_mp4, false, "GIF");
+                ui.selectable_value(&mut self.movie_mp4, true, "MP4")
+                    .on_hover_text("H.264, written by ffmpeg");
+            });
+            let label = if self.recording {
+                "■ Stop"
+            } else {
+                "● Record"
+            };
+            if ui
+                .add_enabled(self.frame.is_some(), egui::Button::new(label))
+                .on_hover_text(
+                    "a movie of the scene at this size, a frame for each new picture (at most \
+                     20 a second, played at 20), each stamped with its time",
+                )
+                .clicked()
+            {
+                actions.push(if self.recording {
+                    Action::StopRecording
+                } else {
+                    Action::StartRecording {
+                        path: self.movie_path(),
+                        size: self.movie_size(),
+                    }
+                });
+            }
+        });
+        ui.horizontal(|ui| {
             if ui
                 .button("time series CSV")
                 .on_hover_text(

@@ -560,3 +560,28 @@ fn log_grid_marks_decades_and_minor_ticks_inside_the_range() {
     assert_eq!(decade_label(1.0), "1e1");
     assert_eq!(decade_label(2f64.log10()), "");
 }
+
+/// A recording goes to the export folder, named after the preset, the time and the format; its
+/// end is reported as an export's is.
+#[test]
+fn a_recording_goes_to_the_export_folder_and_reports_its_end() {
+    let mut p = panels();
+    p.export_dir = "movies".into();
+    assert_eq!(
+        p.movie_path(),
+        PathBuf::from("movies/clump-haff-t0.0000.gif")
+    );
+    p.movie_mp4 = true;
+    assert_eq!(
+        p.movie_path(),
+        PathBuf::from("movies/clump-haff-t0.0000.mp4")
+    );
+    assert_eq!(p.movie_size(), [640, 640]);
+    p.recording_started();
+    assert!(p.recording);
+    p.recording_ended(Ok(PathBuf::from("movies/m.gif")));
+    assert!(!p.recording);
+    assert_eq!(p.message, Some(("saved movies/m.gif".into(), false)));
+    p.recording_ended(Err("a recording of 1 frame(s) is no movie".into()));
+    assert_eq!(p.message.as_ref().map(|m| m.1), Some(true));
+}
