@@ -589,10 +589,7 @@ impl Gfx {
             texture: self.scene.as_ref().and_then(|s| s.id),
             scale,
         };
-        let mut actions = Vec::new();
-        let mut output = self.egui_ctx.run_ui(raw, |ui| {
-            actions = panels.show(ui, image);
-        });
+        let (mut output, actions) = panels.run(&self.egui_ctx, raw, image);
         self.egui_state
             .handle_platform_output(&self.window, output.platform_output);
         let jobs = self

@@ -405,6 +405,21 @@ impl Panels {
         });
     }
 
+    /// Runs one frame of the panels on `input`; returns egui's output and what the window
+    /// must do. egui may run a frame in several passes (a pass that changed the layout is
+    /// discarded and run again), and only the first sees the input: the actions of every pass
+    /// are kept, or a click that came in a discarded pass would be lost.
+    pub fn run(
+        &mut self,
+        ctx: &egui::Context,
+        input: egui::RawInput,
+        scene: SceneImage,
+    ) -> (egui::FullOutput, Vec<Action>) {
+        let mut actions = Vec::new();
+        let output = ctx.run_ui(input, |ui| actions.extend(self.show(ui, scene)));
+        (output, actions)
+    }
+
     /// Draws everything; returns what the window must do.
     pub fn show(&mut self, ui: &mut egui::Ui, scene: SceneImage) -> Vec<Action> {
         let mut actions = Vec::new();

@@ -68,16 +68,11 @@ fn pass(ctx: &egui::Context, panels: &mut Panels, events: Vec<egui::Event>) -> V
         events,
         ..Default::default()
     };
-    let mut actions = Vec::new();
-    let mut output = ctx.run_ui(input, |ui| {
-        actions = panels.show(
-            ui,
-            SceneImage {
-                texture: None,
-                scale: None,
-            },
-        )
-    });
+    let scene = SceneImage {
+        texture: None,
+        scale: None,
+    };
+    let (mut output, actions) = panels.run(ctx, input, scene);
     output.textures_delta.clear();
     actions
 }
@@ -90,6 +85,18 @@ fn key(key: Key) -> egui::Event {
         repeat: false,
         modifiers: egui::Modifiers::NONE,
     }
+}
+
+/// The very first frame lays out its collapsing headers in a pass that egui discards and runs
+/// again without the input: a key pressed then still acts.
+#[test]
+fn a_key_in_a_discarded_pass_still_acts() {
+    let ctx = egui::Context::default();
+    let mut p = panels();
+    assert_eq!(
+        pass(&ctx, &mut p, vec![key(Key::Space)]),
+        vec![Action::Send(Command::Pause)]
+    );
 }
 
 /// `p` hides both side panels, so that the scene takes the window's width (a projector), and
