@@ -967,6 +967,61 @@ fn coloured(image: &image::RgbaImage, rect: [u32; 4]) -> usize {
     n
 }
 
+/// The real window driven as a user drives it, with xdotool typing into it: space pauses the
+/// run, `p` hides the side panels and the scene takes the window's width. What `--frames`
+/// prints at the end says both, and the run ends cleanly.
+#[test]
+fn keys_typed_into_the_real_window_pause_it_and_hide_its_panels() {
+    let test = "the explorer's xdotool test";
+    if !can_open_a_window(test) {
+        return;
+    }
+    if !common::have_command("xdotool") {
+        common::skip(test, "xdotool is not installed", "xdotool");
+        return;
+    }
+    let dir = scratch_dir("explore-xdotool");
+    let out = dir.join("out.txt");
+    // XTEST key events go to the focused window: there is no window manager to activate it.
+    let script = format!(
+        "{clump} explore --preset clustering --frames 200 --screenshot {shot} > {out} 2>&1 &\n\
+         pid=$!\n\
+         window=$(xdotool search --sync --name 'clump explorer' | head -1)\n\
+         xdotool windowfocus --sync \"$window\"\n\
+         sleep 2\n\
+         xdotool key space\n\
+         sleep 0.5\n\
+         xdotool key p\n\
+         wait $pid\n",
+        clump = env!("CARGO_BIN_EXE_clump"),
+        shot = dir.join("shot.png").display(),
+        out = out.display(),
+    );
+    let status = Command::new("xvfb-run")
+        .args(["-a", "-s", "-screen 0 1280x800x24", "sh", "-c", &script])
+        .env("XDG_RUNTIME_DIR", private_dir("explore-xdotool-xdg"))
+        .env_remove("WAYLAND_DISPLAY")
+        .status()
+        .expect("xvfb-run runs");
+    let printed = std::fs::read_to_string(&out).unwrap_or_default();
+    assert!(status.success(), "{printed}");
+    assert!(!printed.contains("panicked"), "{printed}");
+    let last = printed
+        .lines()
+        .find(|l| l.starts_with("final:"))
+        .unwrap_or("");
+    assert!(last.ends_with("paused"), "space did not pause: {printed}");
+    assert!(
+        printed.contains("plots none"),
+        "p did not hide the plots: {printed}"
+    );
+    let scene = layout_rect(&printed, "scene");
+    assert!(
+        scene[2] - scene[0] > 1100,
+        "the scene is {scene:?}: {printed}"
+    );
+}
+
 /// `--record`, as the Record button does: a GIF of the scene at 640 × 640 with a frame for each
 /// new picture, its times in order in OUT.times.csv, the system visibly moving between frames.
 #[test]

@@ -123,8 +123,13 @@ pub fn skip(test: &str, why: &str, packages: &str) {
 
 /// Whether `xvfb-run` is on the PATH.
 pub fn have_xvfb_run() -> bool {
+    have_command("xvfb-run")
+}
+
+/// Whether `name` is a command on the PATH.
+pub fn have_command(name: &str) -> bool {
     Command::new("sh")
-        .args(["-c", "command -v xvfb-run"])
+        .args(["-c", &format!("command -v {name}")])
         .output()
         .is_ok_and(|o| o.status.success())
 }
