@@ -8,6 +8,7 @@ pub mod engine;
 pub mod init;
 pub mod queue;
 mod serde_arrays;
+pub mod sum;
 pub mod vector;
 
 pub use collide::{CollapseGuard, CollisionRule};

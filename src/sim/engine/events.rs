@@ -171,7 +171,7 @@ impl<const D: usize> Simulation<D> {
                 self.bodies[i].vel = add_scaled(&self.bodies[i].vel, 1.0, &b.dv_i);
                 self.bodies[j].vel = add_scaled(&self.bodies[j].vel, 1.0, &b.dv_j);
                 self.virial += b.virial;
-                self.energy_lost += b.energy_loss;
+                self.energy_lost.add(b.energy_loss);
                 for k in [i, j] {
                     self.predictions[k].last_collision = self.time;
                     self.bodies[k].count += 1;
@@ -219,7 +219,7 @@ impl<const D: usize> Simulation<D> {
             self.diameter.of(j),
         );
         self.virial += m.virial;
-        self.energy_lost += m.energy_loss;
+        self.energy_lost.add(m.energy_loss);
         self.grid.remove(j);
         self.alive[j] = false;
         self.bodies[j].count += 1;

@@ -24,6 +24,7 @@ use crate::sim::collide::{CollapseGuard, CollisionRule};
 use crate::sim::config::SimConfig;
 use crate::sim::init::Placement;
 use crate::sim::queue::EventQueue;
+use crate::sim::sum::CompensatedSum;
 use crate::sim::vector::{Vector, add_scaled};
 use crate::sim::{cells, init};
 
@@ -140,7 +141,7 @@ pub struct Simulation<const D: usize> {
     n_at_regrid: usize,
     counters: Counters,
     virial: f64,
-    energy_lost: f64,
+    energy_lost: CompensatedSum,
     stall_time: f64,
     stall_events: u64,
     next_reorder: u64,
@@ -264,7 +265,7 @@ impl<const D: usize> Simulation<D> {
             n_at_regrid: n,
             counters: Counters::default(),
             virial: 0.0,
-            energy_lost: 0.0,
+            energy_lost: CompensatedSum::default(),
             stall_time: f64::NAN,
             stall_events: 0,
             next_reorder: 0,

@@ -91,7 +91,7 @@ impl<const D: usize> Simulation<D> {
 
     /// Kinetic energy removed by collisions so far (exactly bookkept per collision).
     pub fn energy_lost(&self) -> f64 {
-        self.energy_lost
+        self.energy_lost.value()
     }
 
     pub fn max_diameter(&self) -> f64 {
