@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # Regenerates every picture in docs/images/ from the release binary, headless: the paper's
 # snapshot figures through `clump render` presets, the exponent plots through `clump paper` at
-# the quick scale, and the explorer's own screenshot under Xvfb (the one picture over 300 kB, a
-# whole 1280 × 800 window). About a minute on 2 cores.
+# the quick scale, and the explorer's own screenshot under Xvfb (a whole 1280 × 800 window,
+# reduced to 256 colours by ffmpeg where it is installed, to stay under 300 kB). About a minute
+# on 2 cores.
 #
 #   docs/images/regenerate.sh            (builds target/release/clump if it is missing)
 #   CLUMP=path/to/clump docs/images/regenerate.sh
@@ -44,7 +45,16 @@ cp "$work/paper/fig7/mass.png" "$images/mass.png"
 # The explorer, by its own screenshot.
 if command -v xvfb-run >/dev/null 2>&1; then
     xvfb-run -a -s "-screen 0 1280x800x24" "$clump" explore --preset clustering \
-        --window 1280x800 --frames 150 --screenshot "$images/explorer.png" >/dev/null
+        --window 1280x800 --frames 150 --screenshot "$work/explorer.png" >/dev/null
+    if command -v ffmpeg >/dev/null 2>&1; then
+        # The panels are a few flat colours and the scene one colour map: 256 colours without
+        # dithering look the same at a quarter of the bytes.
+        ffmpeg -loglevel error -y -i "$work/explorer.png" -vf \
+            "split[a][b];[a]palettegen=max_colors=256:stats_mode=full[p];[b][p]paletteuse=dither=none" \
+            -pix_fmt pal8 "$images/explorer.png"
+    else
+        cp "$work/explorer.png" "$images/explorer.png"
+    fi
 else
     echo "xvfb-run is not installed: $images/explorer.png left as it is" >&2
 fi

@@ -194,11 +194,7 @@ impl Panels {
                 ui.selectable_value(&mut self.movie_mp4, true, "MP4")
                     .on_hover_text("H.264, written by ffmpeg");
             });
-            let label = if self.recording {
-                "■ Stop"
-            } else {
-                "● Record"
-            };
+            let label = if self.recording { "Stop" } else { "Record" };
             if ui
                 .add_enabled(self.frame.is_some(), egui::Button::new(label))
                 .on_hover_text(
