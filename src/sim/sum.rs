@@ -3,9 +3,9 @@
 /// A running sum kept exact to the rounding of its last term (Neumaier's compensated
 /// summation). The energy a granular gas loses is booked collision by collision: late in a run,
 /// inside clusters, a collision loses less than half the last bit of a sum of the order of
-/// E(0), and a plain sum drops it. Over 10⁸ such collisions (the 2D gas of Fig. 11 at the
-/// paper's scale) the plain sum fell 1.1·10⁻⁹ of E(0) short of the energy actually lost,
-/// past the watchdog's bound; this one stays within a few bits of E(0).
+/// E(0), and a plain sum drops it: over the 4.4·10⁸ collisions to t = 2·10⁴ of one 2D run of
+/// Fig. 11 at the paper's scale (seed 9) a plain sum falls 1.1·10⁻⁹ of E(0) short of the
+/// energy actually lost, past the watchdog's bound; this one stays within a few bits of E(0).
 #[derive(Clone, Copy, Debug, Default, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct CompensatedSum {
     sum: f64,
