@@ -967,50 +967,69 @@ fn coloured(image: &image::RgbaImage, rect: [u32; 4]) -> usize {
     n
 }
 
-/// The real window driven as a user drives it, with xdotool typing into it: space pauses the
-/// run, `p` hides the side panels and the scene takes the window's width. What `--frames`
-/// prints at the end says both, and the run ends cleanly.
-#[test]
-fn keys_typed_into_the_real_window_pause_it_and_hide_its_panels() {
-    let test = "the explorer's xdotool test";
+/// Runs `clump explore ARGS --frames FRAMES` under Xvfb while xdotool does `actions` (shell
+/// lines run after its window has the focus) and returns what it printed, or `None` where the
+/// packages are missing (one line naming them, a failure under CI).
+fn drive_the_window(test: &str, name: &str, args: &str, actions: &str) -> Option<String> {
     if !can_open_a_window(test) {
-        return;
+        return None;
     }
     if !common::have_command("xdotool") {
         common::skip(test, "xdotool is not installed", "xdotool");
-        return;
+        return None;
     }
-    let dir = scratch_dir("explore-xdotool");
+    let dir = scratch_dir(name);
     let out = dir.join("out.txt");
-    // XTEST key events go to the focused window: there is no window manager to activate it.
+    // XTEST events go to the focused window: there is no window manager to activate it.
     let script = format!(
-        "{clump} explore --preset clustering --frames 200 --screenshot {shot} > {out} 2>&1 &\n\
+        "{clump} explore {args} > {out} 2>&1 &\n\
          pid=$!\n\
          window=$(xdotool search --sync --name 'clump explorer' | head -1)\n\
          xdotool windowfocus --sync \"$window\"\n\
          sleep 2\n\
-         xdotool key space\n\
-         sleep 0.5\n\
-         xdotool key p\n\
+         {actions}\n\
          wait $pid\n",
         clump = env!("CARGO_BIN_EXE_clump"),
-        shot = dir.join("shot.png").display(),
         out = out.display(),
     );
     let status = Command::new("xvfb-run")
         .args(["-a", "-s", "-screen 0 1280x800x24", "sh", "-c", &script])
-        .env("XDG_RUNTIME_DIR", private_dir("explore-xdotool-xdg"))
+        .env("XDG_RUNTIME_DIR", private_dir(&format!("{name}-xdg")))
         .env_remove("WAYLAND_DISPLAY")
+        .current_dir(&dir)
         .status()
         .expect("xvfb-run runs");
     let printed = std::fs::read_to_string(&out).unwrap_or_default();
     assert!(status.success(), "{printed}");
     assert!(!printed.contains("panicked"), "{printed}");
-    let last = printed
+    Some(printed)
+}
+
+/// The line of what `--frames` prints that starts with `key`.
+fn printed_line<'a>(printed: &'a str, key: &str) -> &'a str {
+    printed
         .lines()
-        .find(|l| l.starts_with("final:"))
-        .unwrap_or("");
-    assert!(last.ends_with("paused"), "space did not pause: {printed}");
+        .find(|l| l.starts_with(key))
+        .unwrap_or_else(|| panic!("no {key} line in {printed}"))
+}
+
+/// The real window driven as a user drives it, with xdotool typing into it: space pauses the
+/// run, `p` hides the side panels and the scene takes the window's width. What `--frames`
+/// prints at the end says both, and the run ends cleanly.
+#[test]
+fn keys_typed_into_the_real_window_pause_it_and_hide_its_panels() {
+    let Some(printed) = drive_the_window(
+        "the explorer's xdotool key test",
+        "explore-xdotool-keys",
+        "--preset clustering --frames 200",
+        "xdotool key space\nsleep 0.5\nxdotool key p",
+    ) else {
+        return;
+    };
+    assert!(
+        printed_line(&printed, "final:").ends_with("paused"),
+        "space did not pause: {printed}"
+    );
     assert!(
         printed.contains("plots none"),
         "p did not hide the plots: {printed}"
@@ -1020,6 +1039,40 @@ fn keys_typed_into_the_real_window_pause_it_and_hide_its_panels() {
         scene[2] - scene[0] > 1100,
         "the scene is {scene:?}: {printed}"
     );
+}
+
+/// The mouse in a 3D window, recording: a drag across the scene orbits the camera away from its
+/// default yaw of 35°, a click on the box's centre picks a sphere, and the recording from the
+/// first frame holds the frames before the pause.
+#[test]
+fn the_mouse_orbits_and_picks_in_a_recorded_3d_window() {
+    let Some(printed) = drive_the_window(
+        "the explorer's xdotool mouse test",
+        "explore-xdotool-mouse",
+        "--model ggm --dim 3 --phi 0.2 --n 5000 --frames 150 --record orbit.gif",
+        // A drag is seen over several frames: each step waits for the window to draw one.
+        "sleep 1\nxdotool key space\nsleep 0.5\n\
+         xdotool mousemove 550 440 mousedown 1\nsleep 0.3\n\
+         for x in 580 610 640 670 700; do xdotool mousemove $x 440; sleep 0.3; done\n\
+         xdotool mouseup 1\nsleep 0.5\nxdotool mousemove 550 440 click 1",
+    ) else {
+        return;
+    };
+    let view = printed_line(&printed, "view:");
+    let yaw: f32 = view
+        .split_whitespace()
+        .skip_while(|w| *w != "yaw")
+        .nth(1)
+        .and_then(|w| w.parse().ok())
+        .unwrap_or_else(|| panic!("no yaw in {view}"));
+    assert!((yaw - 35.0).abs() > 5.0, "the drag did not orbit: {view}");
+    assert!(
+        view.contains("picked particle"),
+        "the click picked nothing: {view}"
+    );
+    let recorded = printed_line(&printed, "recorded");
+    let frames: usize = recorded.split_whitespace().nth(1).unwrap().parse().unwrap();
+    assert!(frames >= 2, "{recorded}");
 }
 
 /// `--record`, as the Record button does: a GIF of the scene at 640 × 640 with a frame for each

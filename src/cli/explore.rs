@@ -216,6 +216,7 @@ pub fn execute(args: &ExploreArgs) -> anyhow::Result<()> {
             rect(outcome.scene_rect),
             rect(outcome.plots_rect)
         );
+        println!("view: {}", outcome.view);
     }
     match outcome.recorded {
         Some(Ok((path, frames))) => {

@@ -66,6 +66,8 @@ pub struct Outcome {
     pub state: Option<String>,
     /// How the last recording ended: its file and frames, or why it was not written.
     pub recorded: Option<Result<(PathBuf, usize), String>>,
+    /// The camera and the picked particle at the end (`Panels::view_text`).
+    pub view: String,
 }
 
 /// Opens the window and runs until it is closed (or the frames asked for are done).
@@ -236,6 +238,7 @@ impl App {
             time: frame.map_or(0.0, |f| f.measurements.time),
             state: self.panels.state_text(),
             recorded: self.recorded.clone(),
+            view: self.panels.view_text(),
         }
     }
 

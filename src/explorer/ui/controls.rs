@@ -166,6 +166,31 @@ impl Panels {
         })
     }
 
+    /// The camera and the picked particle, as `--frames` prints them at the end: what a
+    /// script driving the window checks.
+    pub fn view_text(&self) -> String {
+        let camera = if self.camera.dim == 3 {
+            let c = &self.camera.camera3d;
+            format!(
+                "yaw {:.1} pitch {:.1} distance {:.1}",
+                c.yaw.to_degrees(),
+                c.pitch.to_degrees(),
+                c.distance
+            )
+        } else {
+            let c = &self.camera.camera2d;
+            format!(
+                "centre {:.1},{:.1} half size {:.1},{:.1}",
+                c.center[0], c.center[1], c.half_size[0], c.half_size[1]
+            )
+        };
+        let picked = self
+            .picked
+            .as_ref()
+            .map_or("none".to_string(), |p| format!("particle {}", p.index));
+        format!("{camera}; picked {picked}")
+    }
+
     /// The note over the scene: why the run waits, and what to do.
     pub(super) fn banner(&self) -> Option<(String, String, Color32)> {
         let frame = self.frame.as_ref()?;
