@@ -1041,6 +1041,27 @@ fn keys_typed_into_the_real_window_pause_it_and_hide_its_panels() {
     );
 }
 
+/// A preset picked from the menu with the mouse replaces the system: the clustering gas of
+/// 16,000 discs becomes the Haff box of 2,500. The positions are those of the clustering
+/// preset's panel in a 1280 × 800 window (the menu below its What to watch text; Haff is its
+/// eighth entry).
+#[test]
+fn a_preset_picked_from_the_menu_replaces_the_system() {
+    let Some(printed) = drive_the_window(
+        "the explorer's xdotool menu test",
+        "explore-xdotool-menu",
+        "--preset clustering --frames 120",
+        "xdotool mousemove 135 309 click 1\nsleep 1\nxdotool mousemove 40 497 click 1",
+    ) else {
+        return;
+    };
+    let last = printed_line(&printed, "final:");
+    assert!(
+        last.contains("N = 2500,"),
+        "the Haff box was not picked: {printed}"
+    );
+}
+
 /// The mouse in a 3D window, recording: a drag across the scene orbits the camera away from its
 /// default yaw of 35°, a click on the box's centre picks a sphere, and the recording from the
 /// first frame holds the frames before the pause.
