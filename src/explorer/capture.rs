@@ -12,18 +12,9 @@ use crate::snapshot::Snapshot;
 /// The format of exported pictures: sRGB, as headless images are.
 pub const EXPORT_FORMAT: wgpu::TextureFormat = wgpu::TextureFormat::Rgba8UnormSrgb;
 
-/// Draws `snapshot` as `view` says at `size` pixels with `renderer` (made for
-/// [`EXPORT_FORMAT`] on `device`) and writes it to `path` as PNG: the explorer's PNG export.
-pub fn export_png(
-    device: &wgpu::Device,
-    queue: &wgpu::Queue,
-    renderer: &mut Renderer,
-    snapshot: &Snapshot,
-    view: &View,
-    path: &Path,
-    size: [u32; 2],
-) -> Result<(), String> {
-    render_image(device, queue, renderer, snapshot, view, size)?
+/// Writes a picture drawn by [`render_image`] to `path` as PNG: the explorer's PNG export.
+pub fn save_png(image: &RgbaImage, path: &Path) -> Result<(), String> {
+    image
         .save(path)
         .map_err(|e| format!("cannot write {}: {e}", path.display()))
 }
@@ -205,15 +196,8 @@ mod tests {
         let path = dir.join("scene.png");
         let view = View::default();
         let export = |renderer: &mut Renderer, path: &Path, size| {
-            export_png(
-                &gpu.device,
-                &gpu.queue,
-                renderer,
-                &snapshot,
-                &view,
-                path,
-                size,
-            )
+            render_image(&gpu.device, &gpu.queue, renderer, &snapshot, &view, size)
+                .and_then(|image| save_png(&image, path))
         };
         export(&mut renderer, &path, [320, 200]).unwrap();
         let image = image::open(&path).expect("a PNG").to_rgba8();

@@ -25,7 +25,7 @@ use winit::event_loop::{ActiveEventLoop, ControlFlow, EventLoop};
 use winit::window::{Window, WindowId};
 
 use super::capture::{
-    EXPORT_FORMAT, export_png, finish_readback, offscreen_texture, record_readback,
+    EXPORT_FORMAT, finish_readback, offscreen_texture, record_readback, save_png,
 };
 use super::ui::{Action, Panels, SceneImage};
 use super::worker::{RunState, Worker};
@@ -653,8 +653,8 @@ impl Gfx {
         self.egui_renderer.render(&mut egui_pass, jobs, screen);
     }
 
-    /// The current snapshot at `width` x `height` with a colour bar, as a PNG, with the window's
-    /// own device and a renderer of the export's format.
+    /// The current snapshot at `width` x `height` with a colour bar, as a PNG, drawn as a
+    /// recording's frames are.
     fn export_png(
         &mut self,
         panels: &Panels,
@@ -662,19 +662,7 @@ impl Gfx {
         width: u32,
         height: u32,
     ) -> Result<(), String> {
-        let Some(frame) = panels.frame() else {
-            return Err("nothing to export yet".into());
-        };
-        let renderer = export_renderer(&mut self.export_renderer, &self.device, &self.queue)?;
-        export_png(
-            &self.device,
-            &self.queue,
-            renderer,
-            &frame.snapshot,
-            &panels.export_view(),
-            path,
-            [width, height],
-        )
+        save_png(&self.capture(panels, [width, height])?, path)
     }
 }
 

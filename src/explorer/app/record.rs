@@ -108,10 +108,14 @@ impl App {
 
 impl Gfx {
     /// The current snapshot at `size` with a colour bar, drawn with the window's own device,
-    /// read back: a frame of a recording.
-    fn capture(&mut self, panels: &Panels, size: [u32; 2]) -> Result<image::RgbaImage, String> {
+    /// read back: a frame of a recording, or an exported PNG.
+    pub(super) fn capture(
+        &mut self,
+        panels: &Panels,
+        size: [u32; 2],
+    ) -> Result<image::RgbaImage, String> {
         let Some(frame) = panels.frame() else {
-            return Err("nothing to record yet".into());
+            return Err("nothing to export yet".into());
         };
         let renderer = export_renderer(&mut self.export_renderer, &self.device, &self.queue)?;
         render_image(
