@@ -15,14 +15,21 @@ pub struct RunBar(ProgressBar);
 
 impl Default for RunBar {
     fn default() -> Self {
-        let bar = ProgressBar::new(0);
-        bar.set_style(
-            ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} stops {msg}")
-                .expect("the progress template is valid")
-                .progress_chars("=> "),
-        );
-        Self(bar)
+        Self(bar(0, "stops"))
     }
+}
+
+/// A bar of `len` steps counted in `unit`, with the elapsed time and a message.
+fn bar(len: u64, unit: &str) -> ProgressBar {
+    let bar = ProgressBar::new(len);
+    bar.set_style(
+        ProgressStyle::with_template(&format!(
+            "{{elapsed_precise}} [{{bar:40}}] {{pos}}/{{len}} {unit} {{msg}}"
+        ))
+        .expect("the progress template is valid")
+        .progress_chars("=> "),
+    );
+    bar
 }
 
 impl Watch for RunBar {
@@ -59,14 +66,8 @@ impl Progress {
             };
         }
         if std::io::stderr().is_terminal() {
-            let bar = ProgressBar::new(total_runs);
-            bar.set_style(
-                ProgressStyle::with_template("{elapsed_precise} [{bar:40}] {pos}/{len} runs {msg}")
-                    .expect("the progress template is valid")
-                    .progress_chars("=> "),
-            );
             Self {
-                bar: Some(bar),
+                bar: Some(bar(total_runs, "runs")),
                 lines: false,
             }
         } else {
