@@ -69,17 +69,8 @@ impl ExploreArgs {
             return Preset::load(name).map_err(|e| usage(e.to_string()));
         }
         let m = &self.model;
-        let defaults = SystemSpec::default();
-        let any_model_flag = m.model.is_some()
-            || m.dim.is_some()
-            || m.phi.is_some()
-            || m.n.is_some()
-            || m.box_len.is_some()
-            || m.e != defaults.e
-            || m.seed != defaults.seed
-            || m.tc != defaults.tc
-            || m.elastic_below != defaults.elastic_below
-            || m.velocities != defaults.velocities;
+        // The flags with defaults count as given where they differ from them.
+        let any_model_flag = m.spec() != SystemSpec::default();
         if !any_model_flag {
             return Preset::load(DEFAULT_PRESET).map_err(|e| usage(e.to_string()));
         }
