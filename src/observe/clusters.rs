@@ -336,7 +336,7 @@ pub struct ClusterSearch {
     zeros: Vec<f32>,
     phi: Vec<f32>,
     labels: Vec<Labels>,
-    /// The most the dilute search's maps have held, which it frees after each search.
+    /// The most the dilute search's lists have held, which it frees after each search.
     dilute_bytes: usize,
 }
 

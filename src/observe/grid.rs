@@ -66,7 +66,7 @@ impl Grid {
     }
 
     /// Whether the grid is swept plane by plane: unless its planes or its cells are so many
-    /// more than the particles that the dilute search's hash maps cost less.
+    /// more than the particles that the dilute search's lists cost less.
     pub(super) fn streams(&self, particles: usize) -> bool {
         let cells = self.plane_len as f64 * self.planes as f64;
         self.plane_len <= 8 * particles + 65_536 && cells <= 1024.0 * particles as f64 + 1e6

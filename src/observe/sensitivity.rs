@@ -75,8 +75,8 @@ impl ClusterRow {
 
 /// A bound on the bytes per particle that a run's observer holds for the cluster search of
 /// `n` particles in a box of side `box_len` (two searches, one on each thread): some tens of
-/// bytes where the grids are swept, over a kilobyte where one of them is so dilute that its
-/// occupied cells and their blocks are kept in maps.
+/// bytes where the grids are swept, up to 1.5 kB in 3D where one of them is so dilute that
+/// its occupied cells and their blocks are kept in lists.
 pub fn search_bytes_per_particle(
     dim: usize,
     box_len: f64,
@@ -91,9 +91,11 @@ pub fn search_bytes_per_particle(
                 // Particle order and labels, and about twenty planes.
                 40.0 + 80.0 * grid.plane_len as f64 / n.max(1) as f64
             } else {
-                // Up to 27 cells per particle in the last map and 9 in the one before, at 33
-                // bytes an entry in maps up to twice as large as their content.
-                36.0 * 64.0
+                // Each particle's cell key, the field before the last filter (3^(d−1) cells
+                // per particle) and the dense cells of the last (at most 3^d per particle, in
+                // a list that may grow to twice that), at 24 bytes a cell.
+                let cells = |k: i32| 3f64.powi(k);
+                16.0 + 24.0 * (cells(dim as i32 - 1) + 2.0 * cells(dim as i32))
             }
         })
         .fold(0.0, f64::max);
