@@ -261,6 +261,11 @@ impl<const D: usize> InsertionGrid<D> {
 /// of cells along each axis. Just above a square or a cube number of spheres the simple lattice
 /// needs a whole row more and its spacing falls below a diameter; a centred one holds twice the
 /// sites per cell.
+/// The least spacing of lattice sites: a margin over touching, so that rounding in the
+/// positions cannot make an overlap, and so that no spheres start in contact (a periodic row
+/// of touching spheres passes its momentum round for ever at t = 0).
+const ROOM: f64 = 1.0 + 1e-9;
+
 fn lattice<const D: usize>(n: usize, box_len: f64, rng: &mut Pcg64) -> Option<Vec<Vector<D>>> {
     let per_side = (n as f64).powf(1.0 / D as f64).ceil() as usize;
     let per_side = if per_side.pow(D as u32) < n {
@@ -268,7 +273,7 @@ fn lattice<const D: usize>(n: usize, box_len: f64, rng: &mut Pcg64) -> Option<Ve
     } else {
         per_side
     };
-    let mut sites = if box_len / per_side as f64 >= 1.0 {
+    let mut sites = if box_len / per_side as f64 >= ROOM {
         lattice_sites(&[[0.0; D]], [per_side; D], box_len, 0.5)
     } else {
         let (basis, cells) = roomiest_lattice::<D>(n, box_len)?;
@@ -335,8 +340,7 @@ fn roomiest_lattice<const D: usize>(n: usize, box_len: f64) -> Option<(Vec<[f64;
         }
     }
     let (room, b, cells) = best?;
-    // A margin over touching, so that rounding in the positions cannot make an overlap.
-    (room >= 1.0 + 1e-9).then(|| (bases.swap_remove(b), cells))
+    (room >= ROOM).then(|| (bases.swap_remove(b), cells))
 }
 
 /// The digits of `index` in the mixed radix `radix`, the first digit varying fastest: the
@@ -508,6 +512,38 @@ mod tests {
             let box_len = box_of(n, 3, 0.48, PI / 6.0);
             let p = lattice::<3>(n, box_len, &mut rng).expect("a lattice with room");
             assert!(p.len() == n && no_overlap(&p, box_len), "3D, n = {n}");
+        }
+    }
+
+    #[test]
+    fn no_lattice_starts_spheres_in_contact() {
+        // 19 discs in a box of 5: the simple lattice of 5 × 5 sites would space them exactly
+        // one diameter apart, and the melt would stall at t = 0 (found by fuzzing presets).
+        let mut rng = Pcg64::seed_from_u64(8);
+        let p = lattice::<2>(19, 5.0, &mut rng).expect("a lattice with room");
+        let closest = (0..p.len())
+            .flat_map(|i| (i + 1..p.len()).map(move |j| (i, j)))
+            .map(|(i, j)| norm2(&minimum_image(sub(&p[i], &p[j]), 5.0)).sqrt())
+            .fold(f64::INFINITY, f64::min);
+        assert!(closest >= ROOM - 1e-12, "closest pair {closest}");
+        for (dim, n, box_len) in [(2, 19, 5.0), (3, 40, 4.0)] {
+            let config = crate::sim::SimConfig {
+                model: crate::sim::Model::Ggm,
+                dim,
+                n,
+                box_len,
+                phi: n as f64 * crate::sim::unit_diameter_volume(dim) / box_len.powi(dim as i32),
+                e: 0.8,
+                guard: crate::sim::CollapseGuard::default(),
+                seed: 1,
+                velocities: VelocityDistribution::Gaussian,
+            };
+            let made = crate::sim::AnySimulation::new(&config);
+            assert!(
+                made.is_ok(),
+                "{dim}D, n = {n}, box {box_len}: {:?}",
+                made.err()
+            );
         }
     }
 
