@@ -32,6 +32,31 @@ impl<const D: usize> Simulation<D> {
                 "the spheres are said to be equal but their size is not the largest".into(),
             );
         }
+        // The engine trusts the numbers it wrote: a particle's place, speed and time finite,
+        // its place at most a box outside the box (it is wrapped only at some events), its
+        // size positive and within the largest, which the cells are sized for.
+        let finite = |v: &Vector<D>| v.iter().all(|x| x.is_finite());
+        let box_len = self.box_len;
+        if self.live().any(|i| {
+            let b = &self.bodies[i];
+            !(finite(&b.pos)
+                && finite(&b.vel)
+                && b.pos
+                    .iter()
+                    .all(|&x| (-box_len..=2.0 * box_len).contains(&x))
+                && (0.0..=self.time).contains(&b.time))
+        }) {
+            return Err("a particle's position, velocity or time is out of range".into());
+        }
+        if self.max_diameter.is_nan()
+            || self.max_diameter > self.grid.side
+            || self.live().any(|i| {
+                let (m, d) = (self.mass.of(i), self.diameter.of(i));
+                !(m > 0.0 && m.is_finite() && d > 0.0 && d <= self.max_diameter)
+            })
+        {
+            return Err("a particle's mass or diameter is out of range".into());
+        }
         if self.alive.iter().filter(|&&a| a).count() != self.n_alive {
             return Err("the live-particle count does not match".into());
         }

@@ -131,3 +131,40 @@ fn only_a_gas_of_equal_spheres_stores_one_diameter() {
         "the spheres are said to be equal but their size is not the largest"
     );
 }
+
+/// A checkpoint's numbers that the engine would trust and fail on are refused: a position
+/// that is not a number (found by fuzzing checkpoints: the merge then looked for the sphere
+/// in a cell it was never in), an infinite speed, a time after the state's, a zero diameter.
+#[test]
+fn a_state_with_numbers_out_of_range_is_refused() {
+    use super::{CollisionRule, PerParticle, Simulation};
+    let fresh = || {
+        let sim = Simulation::from_particles(20.0, CollisionRule::Merge, row(|_| 1.0, |_| 1.0));
+        let mut sim = sim.unwrap();
+        sim.advance_collisions(1).unwrap();
+        assert!(sim.validate().is_ok());
+        sim
+    };
+    let live = |sim: &Simulation<1>| sim.alive.iter().position(|&alive| alive).unwrap();
+    let out_of_range = "a particle's position, velocity or time is out of range";
+    for damage in [
+        |b: &mut super::Body<1>| b.pos[0] = f64::NAN,
+        |b: &mut super::Body<1>| b.pos[0] = 1e6,
+        |b: &mut super::Body<1>| b.vel[0] = f64::INFINITY,
+        |b: &mut super::Body<1>| b.time = 1e9,
+    ] {
+        let mut sim = fresh();
+        let i = live(&sim);
+        damage(&mut sim.bodies[i]);
+        assert_eq!(sim.validate().unwrap_err(), out_of_range);
+    }
+    let mut sim = fresh();
+    let i = live(&sim);
+    if let PerParticle::Each(d) = &mut sim.diameter {
+        d[i] = 0.0;
+    }
+    assert_eq!(
+        sim.validate().unwrap_err(),
+        "a particle's mass or diameter is out of range"
+    );
+}
