@@ -70,6 +70,13 @@ impl<const D: usize> Simulation<D> {
         {
             return Err("a prediction names a particle that does not exist".into());
         }
+        // A particle's own index as its partner means no collision.
+        if self.live().any(|i| {
+            let p = &self.predictions[i];
+            p.partner as usize == i && p.collision_time < f64::INFINITY
+        }) {
+            return Err("a prediction has a particle collide with itself".into());
+        }
         // The step takes a prediction for valid without asking whether the partner is alive.
         if self.live().any(|i| {
             let p = &self.predictions[i];

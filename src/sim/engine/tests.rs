@@ -134,7 +134,8 @@ fn only_a_gas_of_equal_spheres_stores_one_diameter() {
 
 /// A checkpoint's numbers that the engine would trust and fail on are refused: a position
 /// that is not a number (found by fuzzing checkpoints: the merge then looked for the sphere
-/// in a cell it was never in), an infinite speed, a time after the state's, a zero diameter.
+/// in a cell it was never in), an infinite speed, a time after the state's, a particle
+/// predicted to collide with itself, a zero diameter.
 #[test]
 fn a_state_with_numbers_out_of_range_is_refused() {
     use super::{CollisionRule, PerParticle, Simulation};
@@ -158,6 +159,16 @@ fn a_state_with_numbers_out_of_range_is_refused() {
         damage(&mut sim.bodies[i]);
         assert_eq!(sim.validate().unwrap_err(), out_of_range);
     }
+    // Found by fuzzing too: a prediction with a finite time whose partner is the particle
+    // itself, which the merge took for a pair and removed from its cell twice.
+    let mut sim = fresh();
+    let i = live(&sim);
+    sim.predictions[i].partner = i as u32;
+    sim.predictions[i].collision_time = sim.time + 1.0;
+    assert_eq!(
+        sim.validate().unwrap_err(),
+        "a prediction has a particle collide with itself"
+    );
     let mut sim = fresh();
     let i = live(&sim);
     if let PerParticle::Each(d) = &mut sim.diameter {
