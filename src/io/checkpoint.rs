@@ -47,14 +47,7 @@ pub fn write<T: Serialize>(path: &Path, value: &T) -> Result<(), CheckpointError
         source,
     };
     let payload = postcard::to_allocvec(value).map_err(|e| failed(std::io::Error::other(e)))?;
-    let mut bytes = Vec::with_capacity(payload.len() + 64);
-    bytes.extend_from_slice(MAGIC);
-    bytes.extend_from_slice(&FORMAT.to_le_bytes());
-    bytes.extend_from_slice(&(VERSION.len() as u32).to_le_bytes());
-    bytes.extend_from_slice(VERSION.as_bytes());
-    bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    bytes.extend_from_slice(&crc32fast::hash(&payload).to_le_bytes());
-    bytes.extend_from_slice(&payload);
+    let bytes = frame(&payload);
     let tmp = path.with_extension("tmp");
     let mut file = std::fs::File::create(&tmp).map_err(failed)?;
     file.write_all(&bytes).map_err(failed)?;
@@ -68,6 +61,21 @@ pub fn write<T: Serialize>(path: &Path, value: &T) -> Result<(), CheckpointError
             .map_err(failed)?;
     }
     Ok(())
+}
+
+/// A checkpoint file's bytes around an encoded `payload`: the header this version of clump
+/// writes and the payload's checksum. Fuzzing frames arbitrary payloads with it, so that the
+/// decoder behind the checksum is what is tried.
+pub fn frame(payload: &[u8]) -> Vec<u8> {
+    let mut bytes = Vec::with_capacity(payload.len() + 64);
+    bytes.extend_from_slice(MAGIC);
+    bytes.extend_from_slice(&FORMAT.to_le_bytes());
+    bytes.extend_from_slice(&(VERSION.len() as u32).to_le_bytes());
+    bytes.extend_from_slice(VERSION.as_bytes());
+    bytes.extend_from_slice(&(payload.len() as u64).to_le_bytes());
+    bytes.extend_from_slice(&crc32fast::hash(payload).to_le_bytes());
+    bytes.extend_from_slice(payload);
+    bytes
 }
 
 pub fn read<T: DeserializeOwned>(path: &Path) -> Result<T, CheckpointError> {

@@ -12,7 +12,7 @@ pub mod preset;
 pub mod snapshots;
 pub mod system;
 
-pub use checkpoint::{Handover, read_checkpoint, write_resumable};
+pub use checkpoint::{Handover, decode_checkpoint, read_checkpoint, write_resumable};
 pub use drive::{INTERRUPTED, Interrupted, RunOptions, Watch, request_stop, resume, run_plan_with};
 pub use ensemble::{Existing, MemberWatch, member_plan, run_dir, run_ensemble};
 pub use plan::{RunPlan, Summary, prepare_out_dir};
