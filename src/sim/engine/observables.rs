@@ -77,6 +77,15 @@ impl<const D: usize> Simulation<D> {
         }) {
             return Err("a prediction has a particle collide with itself".into());
         }
+        // A prediction records the partner's collision count when it was made, and counts only
+        // grow: one ahead of its partner's would come true when the partner merges away.
+        if self.live().any(|i| {
+            let p = &self.predictions[i];
+            p.collision_time < f64::INFINITY
+                && p.partner_count > self.bodies[p.partner as usize].count
+        }) {
+            return Err("a prediction counts more collisions of its partner than it has".into());
+        }
         // The step takes a prediction for valid without asking whether the partner is alive.
         if self.live().any(|i| {
             let p = &self.predictions[i];

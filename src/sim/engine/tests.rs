@@ -135,7 +135,8 @@ fn only_a_gas_of_equal_spheres_stores_one_diameter() {
 /// A checkpoint's numbers that the engine would trust and fail on are refused: a position
 /// that is not a number (found by fuzzing checkpoints: the merge then looked for the sphere
 /// in a cell it was never in), an infinite speed, a time after the state's, a particle
-/// predicted to collide with itself, a zero diameter.
+/// predicted to collide with itself or with a count of its partner's collisions from the
+/// future, a zero diameter.
 #[test]
 fn a_state_with_numbers_out_of_range_is_refused() {
     use super::{CollisionRule, PerParticle, Simulation};
@@ -168,6 +169,18 @@ fn a_state_with_numbers_out_of_range_is_refused() {
     assert_eq!(
         sim.validate().unwrap_err(),
         "a prediction has a particle collide with itself"
+    );
+    // And one whose count of its partner's collisions was ahead of the partner's own, so that
+    // it came true when the partner merged away, and the merge took a sphere no longer there.
+    let mut sim = fresh();
+    let i = live(&sim);
+    let j = (0..8).find(|&j| j != i && sim.alive[j]).unwrap();
+    sim.predictions[i].partner = j as u32;
+    sim.predictions[i].partner_count = sim.bodies[j].count + 1;
+    sim.predictions[i].collision_time = sim.time + 1.0;
+    assert_eq!(
+        sim.validate().unwrap_err(),
+        "a prediction counts more collisions of its partner than it has"
     );
     let mut sim = fresh();
     let i = live(&sim);
