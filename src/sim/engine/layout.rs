@@ -5,8 +5,8 @@ use crate::sim::cells::{Grid, NONE};
 use crate::sim::collide::CollisionRule;
 use crate::sim::vector::add_scaled;
 
-use super::Simulation;
 use super::storage::{keep_alive, permute, shorten};
+use super::{STALE, Simulation};
 
 /// Target mean occupancy of a cell sized by density (see `regrid`). In aggregation the cells must
 /// leave room for the spheres to grow (a sphere larger than its cell forces a regrid, an O(N)
@@ -63,7 +63,7 @@ impl<const D: usize> Simulation<D> {
             } else {
                 // A partner merged away: the prediction is stale; make it fail the check.
                 p.partner = new_index[i];
-                p.partner_count = u64::MAX;
+                p.partner_count = STALE;
             }
         }
         // In place, so that memory never holds a second copy of an array.

@@ -62,6 +62,10 @@ struct Prediction {
     crossing: u8,
 }
 
+/// A partner count no particle reaches: a prediction holding it fails the staleness check for
+/// ever (re-sorting marks with it a prediction whose partner merged away).
+const STALE: u64 = u64::MAX;
+
 const NO_PREDICTION: Prediction = Prediction {
     collision_time: f64::INFINITY,
     last_collision: f64::NEG_INFINITY,

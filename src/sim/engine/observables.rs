@@ -5,7 +5,7 @@ use crate::sim::vector::{Vector, norm2};
 use crate::snapshot::Snapshot;
 
 use super::storage::PerParticle;
-use super::{Body, Counters, Particle, Prediction, Simulation};
+use super::{Body, Counters, Particle, Prediction, STALE, Simulation};
 
 impl<const D: usize> Simulation<D> {
     pub fn time(&self) -> f64 {
@@ -70,18 +70,32 @@ impl<const D: usize> Simulation<D> {
         {
             return Err("a prediction names a particle that does not exist".into());
         }
-        // A particle's own index as its partner means no collision.
+        // The step tells a collision from a crossing by comparing times, which a time that is
+        // not a number would turn into a collision with whoever the partner is.
         if self.live().any(|i| {
             let p = &self.predictions[i];
-            p.partner as usize == i && p.collision_time < f64::INFINITY
+            p.collision_time.is_nan() || p.last_collision.is_nan()
+        }) {
+            return Err("a prediction's time is not a number".into());
+        }
+        // A particle's own index as its partner means no collision, or (with a count no
+        // particle reaches, as re-sorting marks a prediction whose partner merged away) a stale
+        // one; a current one would merge or bounce the particle with itself.
+        if self.live().any(|i| {
+            let p = &self.predictions[i];
+            p.partner as usize == i
+                && p.collision_time < f64::INFINITY
+                && p.partner_count == self.bodies[i].count
         }) {
             return Err("a prediction has a particle collide with itself".into());
         }
         // A prediction records the partner's collision count when it was made, and counts only
-        // grow: one ahead of its partner's would come true when the partner merges away.
+        // grow: one ahead of its partner's (other than the stale mark) would come true when the
+        // partner merges away.
         if self.live().any(|i| {
             let p = &self.predictions[i];
             p.collision_time < f64::INFINITY
+                && p.partner_count != STALE
                 && p.partner_count > self.bodies[p.partner as usize].count
         }) {
             return Err("a prediction counts more collisions of its partner than it has".into());

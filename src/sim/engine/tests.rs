@@ -136,7 +136,8 @@ fn only_a_gas_of_equal_spheres_stores_one_diameter() {
 /// that is not a number (found by fuzzing checkpoints: the merge then looked for the sphere
 /// in a cell it was never in), an infinite speed, a time after the state's, a particle
 /// predicted to collide with itself or with a count of its partner's collisions from the
-/// future, a zero diameter.
+/// future, a collision time that is not a number, a zero diameter; the stale mark of
+/// re-sorting is kept.
 #[test]
 fn a_state_with_numbers_out_of_range_is_refused() {
     use super::{CollisionRule, PerParticle, Simulation};
@@ -169,6 +170,22 @@ fn a_state_with_numbers_out_of_range_is_refused() {
     assert_eq!(
         sim.validate().unwrap_err(),
         "a prediction has a particle collide with itself"
+    );
+    // Re-sorting marks a prediction whose partner merged away so: stale for ever, and kept.
+    let mut sim = fresh();
+    let i = live(&sim);
+    sim.predictions[i].partner = i as u32;
+    sim.predictions[i].partner_count = super::STALE;
+    sim.predictions[i].collision_time = sim.time + 1.0;
+    sim.queue.update(i, sim.time + 1.0);
+    assert_eq!(sim.validate(), Ok(()));
+    // A collision time that is not a number, which the step read as a collision.
+    let mut sim = fresh();
+    let i = live(&sim);
+    sim.predictions[i].collision_time = f64::NAN;
+    assert_eq!(
+        sim.validate().unwrap_err(),
+        "a prediction's time is not a number"
     );
     // And one whose count of its partner's collisions was ahead of the partner's own, so that
     // it came true when the partner merged away, and the merge took a sphere no longer there.
