@@ -299,19 +299,18 @@ fn for_each_bit(words: &[u64], mut visit: impl FnMut(usize)) {
     }
 }
 
-/// Joins the labels of cells facing each other in two rows, where both are dense.
+/// Joins the labels of cells facing each other in two rows, where both are dense: once for
+/// each stretch of cells dense in both, which lies within one run of each row.
 fn join_rows(parent: &mut [u32], [dense_a, dense_b]: [&[u64]; 2], [a, b]: [&[u32]; 2]) {
-    let mut last = (GAS, GAS);
+    let mut carry = 0;
     for (w, (&x, &y)) in dense_a.iter().zip(dense_b).enumerate() {
-        let mut both = x & y;
-        while both != 0 {
-            let cell = w * 64 + both.trailing_zeros() as usize;
-            both &= both - 1;
-            let pair = (a[cell], b[cell]);
-            if pair != last {
-                union(parent, pair.0, pair.1);
-                last = pair;
-            }
+        let both = x & y;
+        let mut starts = both & !(both << 1 | carry);
+        carry = both >> 63;
+        while starts != 0 {
+            let cell = w * 64 + starts.trailing_zeros() as usize;
+            starts &= starts - 1;
+            union(parent, a[cell], b[cell]);
         }
     }
 }
@@ -426,9 +425,15 @@ impl ClusterSearch {
             phi.clear();
             phi.resize(snapshot.len(), 0.0);
         }
+        let equal = snapshot
+            .diameters
+            .split_first()
+            .filter(|(first, rest)| rest.iter().all(|d| d == *first))
+            .map(|(&first, _)| first);
         let planes = grid.planes;
-        let first = self.filter_plane(snapshot, &grid, 0, Buffer::First);
-        let last = planes > 1 && self.filter_plane(snapshot, &grid, planes - 1, Buffer::Last);
+        let first = self.filter_plane(snapshot, &grid, 0, Buffer::First, equal);
+        let last =
+            planes > 1 && self.filter_plane(snapshot, &grid, planes - 1, Buffer::Last, equal);
         let mut filled = [false; 3];
         for z in 0..planes {
             let held = |z: usize, filled: &[bool; 3]| match z {
@@ -438,7 +443,7 @@ impl ClusterSearch {
             };
             if planes > 2 && z + 1 < planes - 1 {
                 filled[(z + 1) % 3] =
-                    self.filter_plane(snapshot, &grid, z + 1, Buffer::Window((z + 1) % 3));
+                    self.filter_plane(snapshot, &grid, z + 1, Buffer::Window((z + 1) % 3), equal);
             }
             let window = [(z + planes - 1) % planes, z, (z + 1) % planes];
             let nonempty = window.map(|w| held(w, &filled));
@@ -519,7 +524,14 @@ impl ClusterSearch {
 
     /// Bins plane `z`'s particles into `buffer` and filters it along the plane's own axes;
     /// false (and the buffer untouched) if the plane holds no particle, so that it is all zero.
-    fn filter_plane(&mut self, snapshot: &Snapshot, grid: &Grid, z: usize, buffer: Buffer) -> bool {
+    fn filter_plane(
+        &mut self,
+        snapshot: &Snapshot,
+        grid: &Grid,
+        z: usize,
+        buffer: Buffer,
+        equal_diameter: Option<f32>,
+    ) -> bool {
         let range = self.plane_start[z] as usize..self.plane_start[z + 1] as usize;
         if range.is_empty() {
             return false;
@@ -534,17 +546,17 @@ impl ClusterSearch {
             Buffer::Window(k) => &mut self.window[k],
         };
         out.fill(0.0);
-        // Spheres of one size (a granular gas) share one volume, computed once.
-        let mut last = (f32::NAN, 0.0);
-        for (&i, &cell) in self.order[range.clone()]
-            .iter()
-            .zip(&self.order_cell[range])
-        {
-            let sigma = snapshot.diameters[i as usize];
-            if sigma != last.0 {
-                last = (sigma, unit * sigma.powi(dim));
+        let cells = &self.order_cell[range.clone()];
+        if let Some(sigma) = equal_diameter {
+            // Spheres of one size (a granular gas) share one volume, computed once.
+            let volume = unit * sigma.powi(dim);
+            for &cell in cells {
+                out[cell as usize] += volume;
             }
-            out[cell as usize] += last.1;
+        } else {
+            for (&i, &cell) in self.order[range].iter().zip(cells) {
+                out[cell as usize] += unit * snapshot.diameters[i as usize].powi(dim);
+            }
         }
         for axis in 0..grid.plane_axes {
             box_filter_along(grid.n, axis, out, &mut self.scratch);

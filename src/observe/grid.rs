@@ -39,6 +39,9 @@ pub(super) struct Grid {
     pub(super) n: usize,
     pub(super) side: f64,
     pub(super) inverse_side: f64,
+    /// How close to a whole number a coordinate's product with the inverse may come before it
+    /// is divided instead: 8ε(n + 1), over the product's error anywhere in the box.
+    margin: f64,
     /// Axes within a plane: all but the last for d ≥ 2, the whole line in 1D.
     pub(super) plane_axes: usize,
     /// Cells in a plane.
@@ -59,6 +62,7 @@ impl Grid {
             n,
             side,
             inverse_side: 1.0 / side,
+            margin: 8.0 * f64::EPSILON * (n as f64 + 1.0),
             plane_axes,
             plane_len,
             planes: if dim == 1 { 1 } else { n },
@@ -79,30 +83,32 @@ impl Grid {
 
     /// The cell coordinate of `x` along one axis, periodically: `floor(x / side)` as the
     /// division rounds it.
+    #[inline]
     pub(super) fn coordinate(&self, x: f32) -> usize {
-        // floor without the libm call: truncation, one lower for negative fractions.
-        let floor = |q: f64| {
-            let truncated = q as isize;
-            truncated - ((truncated as f64) > q) as isize
-        };
-        let x = x as f64;
-        // The product with the inverse is within 2^-51 q of the quotient, so its floor is the
-        // quotient's unless it lies that close to a whole number; only then is it divided.
-        let q = x * self.inverse_side;
-        let c = floor(q);
-        let fraction = q - c as f64;
-        let margin = 8.0 * f64::EPSILON * (q.abs() + 1.0);
-        let c = if fraction > margin && fraction < 1.0 - margin {
+        // The product with the inverse is within 2^-51 q of the quotient, so inside the box
+        // its truncation is the quotient's floor unless it lies within `margin` of a whole
+        // number; only then, or outside the box, is it divided.
+        let q = x as f64 * self.inverse_side;
+        if q >= 0.0 && q < self.n as f64 {
+            let c = q as i64;
+            let fraction = q - c as f64;
+            if fraction > self.margin && fraction < 1.0 - self.margin {
+                return c as usize;
+            }
+        }
+        self.coordinate_by_division(x)
+    }
+
+    #[cold]
+    fn coordinate_by_division(&self, x: f32) -> usize {
+        let c = (x as f64 / self.side).floor();
+        let n = self.n as f64;
+        let c = if (0.0..n).contains(&c) {
             c
         } else {
-            floor(x / self.side)
+            c.rem_euclid(n)
         };
-        let n = self.n as isize;
-        if (0..n).contains(&c) {
-            c as usize
-        } else {
-            c.rem_euclid(n) as usize
-        }
+        c as usize
     }
 
     /// The plane holding `p`, and its cell within the plane.
