@@ -75,7 +75,7 @@ impl ClusterRow {
 
 /// A bound on the bytes per particle that a run's observer holds for the cluster search of
 /// `n` particles in a box of side `box_len` (two searches, one on each thread): some tens of
-/// bytes where the grids are swept, up to 1.5 kB in 3D where one of them is so dilute that
+/// bytes where the grids are swept, up to 3.1 kB in 3D where one of them is so dilute that
 /// its occupied cells and their blocks are kept in lists.
 pub fn search_bytes_per_particle(
     dim: usize,
