@@ -7,9 +7,9 @@
 //! The cells are kept as sorted lists of packed keys, not maps: the filter along an axis sorts
 //! the field with that axis as the key's lowest part, so that each line of cells along it is a
 //! run of the list, and filters the runs one by one. The last axis's filter is not kept whole:
-//! only its cells that some threshold finds dense are (and, for φ at the particles, the cells
-//! that hold one). The largest list is then the field before the last filter, at most 3^(d−1)
-//! cells per particle.
+//! only its cells that some threshold finds dense are (and, for φ at the particles, which only
+//! the renderer asks for, the whole field). The largest list of a run's search is then the
+//! field before the last filter, at most 3^(d−1) cells per particle.
 
 use super::grid::{
     ClusterStats, Grid, combine_three, find, largest_f32_at_most, union, unit_diameter_volume,
@@ -57,8 +57,8 @@ struct Packing {
     /// Cells per side.
     n: u128,
     /// Bits per axis: the whole key in 1D; 42 for d ≥ 2, which holds any box whose particles
-    /// fit in memory (a 3D side of 2^42 cells at the largest φ⁻¹ allowed holds over 10²⁰
-    /// particles).
+    /// fit in memory (a side of 2^42 cells of the smallest size allowed, at the lowest φ,
+    /// holds over 10¹² discs in 2D and over 10²⁰ spheres in 3D).
     bits: u32,
 }
 
