@@ -45,23 +45,17 @@ pub(crate) fn load_checkpoint(dir: &Path) -> anyhow::Result<(RunPlan, AnySimulat
             dir.display()
         )));
     }
-    let name = path.display().to_string();
-    let bytes = std::fs::read(&path).map_err(|source| {
-        usage(
-            checkpoint::CheckpointError::Read {
-                path: name.clone(),
-                source,
-            }
-            .to_string(),
-        )
-    })?;
-    decode(&bytes, &name)
+    let parts = checkpoint::read(&path).map_err(|e| usage(e.to_string()))?;
+    checked(parts, &path.display().to_string())
 }
 
-/// The plan, state and progress of a checkpoint's bytes, `name` naming them in messages.
-fn decode(bytes: &[u8], name: &str) -> anyhow::Result<(RunPlan, AnySimulation, Progress)> {
-    let ((sim_config, t_end, t_first, samples_per_decade, clusters, snapshots), sim, progress): CheckpointParts =
-        checkpoint::decode(bytes, name).map_err(|e| usage(e.to_string()))?;
+/// A checkpoint's content as a plan, a state and progress, once the state's checks pass.
+fn checked(
+    parts: CheckpointParts,
+    name: &str,
+) -> anyhow::Result<(RunPlan, AnySimulation, Progress)> {
+    let ((sim_config, t_end, t_first, samples_per_decade, clusters, snapshots), sim, progress) =
+        parts;
     sim.validate()
         .map_err(|why| usage(format!("{name}: damaged ({why}); nothing was read from it")))?;
     let plan = RunPlan {
@@ -84,7 +78,8 @@ pub fn read_checkpoint(dir: &Path) -> anyhow::Result<(RunPlan, AnySimulation)> {
 /// The plan and the engine state of checkpoint bytes as a file would hold them, checked as
 /// `clump run --resume` checks them; `name` names them in messages.
 pub fn decode_checkpoint(bytes: &[u8], name: &str) -> anyhow::Result<(RunPlan, AnySimulation)> {
-    decode(bytes, name).map(|(plan, sim, _)| (plan, sim))
+    let parts = checkpoint::decode(bytes, name).map_err(|e| usage(e.to_string()))?;
+    checked(parts, name).map(|(plan, sim, _)| (plan, sim))
 }
 
 /// A system run elsewhere (the explorer), as `clump run --resume` should continue it: sampled
