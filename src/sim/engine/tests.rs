@@ -140,72 +140,72 @@ fn only_a_gas_of_equal_spheres_stores_one_diameter() {
 /// re-sorting is kept.
 #[test]
 fn a_state_with_numbers_out_of_range_is_refused() {
-    use super::{CollisionRule, PerParticle, Simulation};
-    let fresh = || {
+    use super::{Body, CollisionRule, PerParticle, Simulation};
+    // The checks' verdict on a state one merge into a run, after `damage` to a live
+    // particle `i` and another `j`.
+    let verdict = |damage: &dyn Fn(&mut Simulation<1>, usize, usize)| {
         let sim = Simulation::from_particles(20.0, CollisionRule::Merge, row(|_| 1.0, |_| 1.0));
         let mut sim = sim.unwrap();
         sim.advance_collisions(1).unwrap();
         assert!(sim.validate().is_ok());
-        sim
+        let mut live = (0..8).filter(|&k| sim.alive[k]);
+        let (i, j) = (live.next().unwrap(), live.next().unwrap());
+        damage(&mut sim, i, j);
+        sim.validate()
     };
-    let live = |sim: &Simulation<1>| sim.alive.iter().position(|&alive| alive).unwrap();
-    let out_of_range = "a particle's position, velocity or time is out of range";
+    let refused = |why: &str| Err(why.to_string());
+    let out_of_range = refused("a particle's position, velocity or time is out of range");
     for damage in [
-        |b: &mut super::Body<1>| b.pos[0] = f64::NAN,
-        |b: &mut super::Body<1>| b.pos[0] = 1e6,
-        |b: &mut super::Body<1>| b.vel[0] = f64::INFINITY,
-        |b: &mut super::Body<1>| b.time = 1e9,
+        |b: &mut Body<1>| b.pos[0] = f64::NAN,
+        |b: &mut Body<1>| b.pos[0] = 1e6,
+        |b: &mut Body<1>| b.vel[0] = f64::INFINITY,
+        |b: &mut Body<1>| b.time = 1e9,
     ] {
-        let mut sim = fresh();
-        let i = live(&sim);
-        damage(&mut sim.bodies[i]);
-        assert_eq!(sim.validate().unwrap_err(), out_of_range);
+        assert_eq!(
+            verdict(&|sim, i, _| damage(&mut sim.bodies[i])),
+            out_of_range
+        );
     }
     // Found by fuzzing too: a prediction with a finite time whose partner is the particle
     // itself, which the merge took for a pair and removed from its cell twice.
-    let mut sim = fresh();
-    let i = live(&sim);
-    sim.predictions[i].partner = i as u32;
-    sim.predictions[i].collision_time = sim.time + 1.0;
+    let itself = |sim: &mut Simulation<1>, i: usize| {
+        sim.predictions[i].partner = i as u32;
+        sim.predictions[i].collision_time = sim.time + 1.0;
+    };
     assert_eq!(
-        sim.validate().unwrap_err(),
-        "a prediction has a particle collide with itself"
+        verdict(&|sim, i, _| itself(sim, i)),
+        refused("a prediction has a particle collide with itself")
     );
     // Re-sorting marks a prediction whose partner merged away so: stale for ever, and kept.
-    let mut sim = fresh();
-    let i = live(&sim);
-    sim.predictions[i].partner = i as u32;
-    sim.predictions[i].partner_count = super::STALE;
-    sim.predictions[i].collision_time = sim.time + 1.0;
-    sim.queue.update(i, sim.time + 1.0);
-    assert_eq!(sim.validate(), Ok(()));
-    // A collision time that is not a number, which the step read as a collision.
-    let mut sim = fresh();
-    let i = live(&sim);
-    sim.predictions[i].collision_time = f64::NAN;
     assert_eq!(
-        sim.validate().unwrap_err(),
-        "a prediction's time is not a number"
+        verdict(&|sim, i, _| {
+            itself(sim, i);
+            sim.predictions[i].partner_count = super::STALE;
+            sim.queue.update(i, sim.time + 1.0);
+        }),
+        Ok(())
+    );
+    // A collision time that is not a number, which the step read as a collision.
+    assert_eq!(
+        verdict(&|sim, i, _| sim.predictions[i].collision_time = f64::NAN),
+        refused("a prediction's time is not a number")
     );
     // And one whose count of its partner's collisions was ahead of the partner's own, so that
     // it came true when the partner merged away, and the merge took a sphere no longer there.
-    let mut sim = fresh();
-    let i = live(&sim);
-    let j = (0..8).find(|&j| j != i && sim.alive[j]).unwrap();
-    sim.predictions[i].partner = j as u32;
-    sim.predictions[i].partner_count = sim.bodies[j].count + 1;
-    sim.predictions[i].collision_time = sim.time + 1.0;
     assert_eq!(
-        sim.validate().unwrap_err(),
-        "a prediction counts more collisions of its partner than it has"
+        verdict(&|sim, i, j| {
+            sim.predictions[i].partner = j as u32;
+            sim.predictions[i].partner_count = sim.bodies[j].count + 1;
+            sim.predictions[i].collision_time = sim.time + 1.0;
+        }),
+        refused("a prediction counts more collisions of its partner than it has")
     );
-    let mut sim = fresh();
-    let i = live(&sim);
-    if let PerParticle::Each(d) = &mut sim.diameter {
-        d[i] = 0.0;
-    }
     assert_eq!(
-        sim.validate().unwrap_err(),
-        "a particle's mass or diameter is out of range"
+        verdict(&|sim, i, _| {
+            if let PerParticle::Each(d) = &mut sim.diameter {
+                d[i] = 0.0;
+            }
+        }),
+        refused("a particle's mass or diameter is out of range")
     );
 }
